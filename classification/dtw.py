@@ -1,0 +1,435 @@
+"""Exact dependent multivariate DTW and a pruned k-nearest-neighbour search (numba).
+
+Distance (thesis section 3.1.2, "dependent" multivariate DTW): the local cost of aligning
+frame ``i`` of ``a`` with frame ``j`` of ``b`` is the squared Euclidean distance over all
+channels, ``c(i, j) = sum_ch (a[i, ch] - b[j, ch])**2``; DTW is the minimum sum of local
+costs along a warping path from (0, 0) to (n-1, m-1) with steps (1,0), (0,1), (1,1).
+Functions return that sum of squares (``dtw_sq``); the distance is its square root. Series
+may have different lengths; the optional Sakoe-Chiba window ``r`` (a fraction of the longer
+length) allows cells with ``|i - j| <= max(floor(r * max(n, m)), |n - m|)`` (the band is
+widened to ``|n - m|`` so that the end cell stays reachable). ``r=None`` (or >= 1) is the
+full window.
+
+The search follows the UCR Suite (Rakthanmanon et al. 2012) and EAPrunedDTW (Herrmann &
+Webb 2021), keeping results *exactly* those of brute force:
+
+* LB_Kim (first and last frames) and LB_Keogh (candidate frames against the query's
+  envelope) for every candidate; candidates are visited in order of their bound (for
+  equal lengths the Euclidean distance, an upper bound of DTW, orders them);
+* visiting stops as soon as a bound exceeds the current k-th best distance;
+* the DTW itself abandons early: cells above the k-th best are pruned from each row, and
+  the row is abandoned when its minimum plus the LB_Keogh tail of the remaining rows
+  exceeds the k-th best (with a 1e-9 relative slack so that floating-point rounding can
+  only make the search visit more, never prune a true neighbour).
+
+Ties between equal distances go to the lower training index, in the pruned search and in
+the brute-force reference alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_SLACK = 1.0 + 1e-9
+
+
+@njit(cache=True, inline="always")
+def _cost(a, i, b, j):
+    s = 0.0
+    for c in range(a.shape[1]):
+        d = a[i, c] - b[j, c]
+        s += d * d
+    return s
+
+
+@njit(cache=True)
+def window_radius(n, m, r):
+    """Band half-width for lengths n, m and window fraction r (r < 0 or r >= 1: full)."""
+    big = max(n, m)
+    if r < 0.0 or r >= 1.0:
+        return big
+    w = int(np.floor(r * big))
+    return max(w, abs(n - m))
+
+
+@njit(cache=True)
+def _dtw_core(a, b, w, ub, cb, prev, cur):
+    """DTW sum of squares of a (rows) and b (columns) with pruning against ``ub``.
+
+    Returns the exact value when it is <= ub, and a value > ub (possibly inf) otherwise.
+    ``cb[i]`` is a lower bound of the cost contributed by rows i..n-1 (cb[n] = 0).
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    inf = np.inf
+    ub_s = ub * _SLACK
+    prev[0] = 0.0
+    p_start = 0
+    p_end = 0
+    p_lo = 0
+    for i in range(1, n + 1):
+        jlo = max(1, i - w)
+        jhi = min(m, i + w)
+        start = max(jlo, p_lo)
+        if start < 1:
+            start = 1
+        new_lo = -1
+        rowmin = inf
+        last = start - 1
+        left = inf
+        for j in range(start, jhi + 1):
+            dg = prev[j - 1] if (j - 1 >= p_start and j - 1 <= p_end) else inf
+            up = prev[j] if (j >= p_start and j <= p_end) else inf
+            if j > p_end and dg > ub and left > ub:
+                break
+            best = dg
+            if up < best:
+                best = up
+            if left < best:
+                best = left
+            v = _cost(a, i - 1, b, j - 1) + best
+            cur[j] = v
+            left = v
+            last = j
+            if v <= ub:
+                if new_lo < 0:
+                    new_lo = j
+                if v < rowmin:
+                    rowmin = v
+        if new_lo < 0:
+            return inf
+        if rowmin + cb[i] > ub_s:
+            return inf
+        p_start = start
+        p_end = last
+        p_lo = new_lo
+        tmp = prev
+        prev = cur
+        cur = tmp
+    if p_end == m:
+        return prev[m]
+    return inf
+
+
+@njit(cache=True)
+def dtw_sq(a, b, r=-1.0, ub=np.inf):
+    """DTW sum of squared costs between (n, d) and (m, d) float arrays.
+
+    Exact when the result is <= ``ub``; otherwise some value > ``ub`` (early abandoning).
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    w = window_radius(n, m, r)
+    prev = np.empty(m + 1)
+    cur = np.empty(m + 1)
+    cb = np.zeros(n + 1)
+    return _dtw_core(a, b, w, ub, cb, prev, cur)
+
+
+@njit(cache=True)
+def lb_kim(a, b):
+    """LB_KimFL: cost of the first and the last cells, which every warping path contains."""
+    n = a.shape[0]
+    m = b.shape[0]
+    s = _cost(a, 0, b, 0)
+    if n > 1 or m > 1:
+        s += _cost(a, n - 1, b, m - 1)
+    return s
+
+
+@njit(cache=True)
+def envelope(q, m, w, lo, hi):
+    """Envelope of query q (n, d) for candidate positions 0..m-1 and band half-width w.
+
+    lo[j], hi[j] are the min and max of q[i] over i in [j - w, j + w] clipped to [0, n-1].
+    """
+    n = q.shape[0]
+    d = q.shape[1]
+    if w >= max(n, m) - 1:  # the band covers all of q: global extremes
+        for c in range(d):
+            mn = q[0, c]
+            mx = q[0, c]
+            for i in range(1, n):
+                if q[i, c] < mn:
+                    mn = q[i, c]
+                if q[i, c] > mx:
+                    mx = q[i, c]
+            for j in range(m):
+                lo[j, c] = mn
+                hi[j, c] = mx
+        return
+    for j in range(m):
+        i0 = max(0, j - w)
+        i1 = min(n - 1, j + w)
+        for c in range(d):
+            mn = q[i0, c]
+            mx = q[i0, c]
+            for i in range(i0 + 1, i1 + 1):
+                v = q[i, c]
+                if v < mn:
+                    mn = v
+                if v > mx:
+                    mx = v
+            lo[j, c] = mn
+            hi[j, c] = mx
+
+
+@njit(cache=True)
+def lb_keogh_terms(cand, lo, hi, terms):
+    """Per-frame LB_Keogh terms of candidate frames against an envelope; returns their sum."""
+    m = cand.shape[0]
+    d = cand.shape[1]
+    total = 0.0
+    for j in range(m):
+        s = 0.0
+        for c in range(d):
+            v = cand[j, c]
+            if v > hi[j, c]:
+                e = v - hi[j, c]
+                s += e * e
+            elif v < lo[j, c]:
+                e = lo[j, c] - v
+                s += e * e
+        terms[j] = s
+        total += s
+    return total
+
+
+@njit(cache=True)
+def lb_keogh(q, cand, r=-1.0):
+    """LB_Keogh of ``cand`` against the envelope of ``q`` (any lengths)."""
+    n = q.shape[0]
+    m = cand.shape[0]
+    w = window_radius(n, m, r)
+    lo = np.empty((m, q.shape[1]))
+    hi = np.empty((m, q.shape[1]))
+    envelope(q, m, w, lo, hi)
+    terms = np.empty(m)
+    return lb_keogh_terms(cand, lo, hi, terms)
+
+
+@njit(cache=True)
+def _insert(best_d, best_i, dist, idx):
+    k = best_d.shape[0]
+    if dist > best_d[k - 1] or (dist == best_d[k - 1] and idx > best_i[k - 1]):
+        return
+    p = k - 1
+    while p > 0 and (best_d[p - 1] > dist or (best_d[p - 1] == dist and best_i[p - 1] > idx)):
+        best_d[p] = best_d[p - 1]
+        best_i[p] = best_i[p - 1]
+        p -= 1
+    best_d[p] = dist
+    best_i[p] = idx
+
+
+@njit(cache=True)
+def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats):
+    """Pruned exact k-NN under DTW.
+
+    ``queries``/``train`` are concatenated (total, d) arrays with offsets (len n+1).
+    ``exclude[q]`` is a training index to skip for query q (-1: none; for leave-one-out).
+    Writes neighbour indices and squared DTW distances (sorted by distance, then index)
+    into out_i/out_d (n_queries, k). ``stats``: [dtw calls, pruned by bound, abandoned].
+    """
+    nq = q_off.shape[0] - 1
+    nt = t_off.shape[0] - 1
+    d = train.shape[1]
+    maxm = 0
+    for c in range(nt):
+        maxm = max(maxm, t_off[c + 1] - t_off[c])
+    maxn = 0
+    for qi in range(nq):
+        maxn = max(maxn, q_off[qi + 1] - q_off[qi])
+    lo = np.empty((maxm, d))
+    hi = np.empty((maxm, d))
+    terms = np.empty(maxm)
+    cb = np.zeros(maxm + 1)
+    prev = np.empty(maxn + 1)
+    cur = np.empty(maxn + 1)
+    lb = np.empty(nt)
+    key = np.empty(nt)
+    best_d = np.empty(k)
+    best_i = np.empty(k, dtype=np.int64)
+    for qi in range(nq):
+        q = queries[q_off[qi]:q_off[qi + 1]]
+        n = q.shape[0]
+        last_w = -1
+        last_m = -1
+        for c in range(nt):
+            cand = train[t_off[c]:t_off[c + 1]]
+            m = cand.shape[0]
+            w = window_radius(n, m, r)
+            if w != last_w or m != last_m:
+                envelope(q, m, w, lo, hi)
+                last_w = w
+                last_m = m
+            kim = lb_kim(cand, q)
+            keo = lb_keogh_terms(cand, lo, hi, terms)
+            lb[c] = kim if kim > keo else keo
+            if m == n:
+                # Euclidean distance: an upper bound of DTW, a good visiting order
+                e = 0.0
+                for j in range(m):
+                    e += _cost(cand, j, q, j)
+                key[c] = e
+            else:
+                key[c] = lb[c]
+        order = np.argsort(key, kind="mergesort")
+        for p in range(k):
+            best_d[p] = np.inf
+            best_i[p] = nt + 1
+        for p in range(nt):
+            c = order[p]
+            if c == exclude[qi]:
+                continue
+            ub = best_d[k - 1]
+            if lb[c] > ub * _SLACK:
+                stats[1] += 1
+                continue
+            cand = train[t_off[c]:t_off[c + 1]]
+            m = cand.shape[0]
+            w = window_radius(n, m, r)
+            if w != last_w or m != last_m:
+                envelope(q, m, w, lo, hi)
+                last_w = w
+                last_m = m
+            lb_keogh_terms(cand, lo, hi, terms)
+            # cb[i]: LB_Keogh of the rows still to come after DTW row i (1-based), i.e.
+            # of the 0-based candidate frames i..m-1
+            acc = 0.0
+            cb[m] = 0.0
+            for j in range(m - 1, -1, -1):
+                acc += terms[j]
+                cb[j] = acc
+            stats[0] += 1
+            dist = _dtw_core(cand, q, w, ub, cb, prev, cur)
+            if dist > ub:
+                stats[2] += 1
+                continue
+            _insert(best_d, best_i, dist, c)
+        for p in range(k):
+            out_i[qi, p] = best_i[p]
+            out_d[qi, p] = best_d[p]
+
+
+@njit(cache=True)
+def knn_bruteforce(queries, q_off, train, t_off, k, r, exclude, out_i, out_d):
+    """Reference: every DTW in full (no bound, no abandoning), sorted by (distance, index)."""
+    nq = q_off.shape[0] - 1
+    nt = t_off.shape[0] - 1
+    dist = np.empty(nt)
+    for qi in range(nq):
+        q = queries[q_off[qi]:q_off[qi + 1]]
+        for c in range(nt):
+            dist[c] = dtw_sq(train[t_off[c]:t_off[c + 1]], q, r, np.inf)
+        if exclude[qi] >= 0:
+            dist[exclude[qi]] = np.inf
+        order = np.argsort(dist, kind="mergesort")  # stable: ties keep the lower index first
+        for p in range(k):
+            out_i[qi, p] = order[p]
+            out_d[qi, p] = dist[order[p]]
+
+
+@njit(cache=True)
+def dtw_matrix(A, a_off, B, b_off, r):
+    """Full matrix of squared DTW distances between two concatenated collections."""
+    na = a_off.shape[0] - 1
+    nb = b_off.shape[0] - 1
+    out = np.empty((na, nb))
+    for i in range(na):
+        for j in range(nb):
+            out[i, j] = dtw_sq(B[b_off[j]:b_off[j + 1]], A[a_off[i]:a_off[i + 1]], r, np.inf)
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# Python-level helpers
+
+
+def concat(series):
+    """List of (n_i, d) arrays -> (concatenated float64 C array, offsets int64)."""
+    series = [np.ascontiguousarray(s, dtype=np.float64) for s in series]
+    if not series:
+        raise ValueError("no series")
+    d = series[0].shape[1]
+    for s in series:
+        if s.ndim != 2 or s.shape[1] != d or s.shape[0] < 1:
+            raise ValueError("series must be non-empty (n_i, d) arrays with the same d")
+    off = np.zeros(len(series) + 1, dtype=np.int64)
+    off[1:] = np.cumsum([s.shape[0] for s in series])
+    return np.ascontiguousarray(np.concatenate(series, axis=0)), off
+
+
+def _r(window):
+    return -1.0 if window is None else float(window)
+
+
+def kneighbors(queries, train, k, window=None, exclude=None, *, method="pruned", return_stats=False):
+    """k nearest training series (indices, squared DTW) of each query, exact.
+
+    ``method="pruned"`` (bounds + early abandoning) or ``"brute"`` (the reference).
+    """
+    Q, qo = concat(queries)
+    T, to = concat(train)
+    nq, nt = len(qo) - 1, len(to) - 1
+    excl = np.full(nq, -1, dtype=np.int64) if exclude is None else np.asarray(exclude, dtype=np.int64)
+    k_eff = min(k, nt - (1 if exclude is not None else 0))
+    if k_eff < 1:
+        raise ValueError("not enough training series")
+    out_i = np.empty((nq, k_eff), dtype=np.int64)
+    out_d = np.empty((nq, k_eff))
+    stats = np.zeros(3, dtype=np.int64)
+    if method == "pruned":
+        knn_search(Q, qo, T, to, k_eff, _r(window), excl, out_i, out_d, stats)
+    elif method == "brute":
+        knn_bruteforce(Q, qo, T, to, k_eff, _r(window), excl, out_i, out_d)
+    else:
+        raise ValueError(f"unknown method {method!r}")
+    if return_stats:
+        return out_i, out_d, {"dtw_calls": int(stats[0]), "pruned_by_bound": int(stats[1]),
+                              "abandoned": int(stats[2]), "pairs": nq * nt}
+    return out_i, out_d
+
+
+def pairwise(A, B, window=None):
+    """Matrix of squared DTW distances (rows: A, columns: B)."""
+    Aa, ao = concat(A)
+    Bb, bo = concat(B)
+    return dtw_matrix(Aa, ao, Bb, bo, _r(window))
+
+
+def vote(neighbor_labels, neighbor_d2, classes, weights="uniform"):
+    """Class probabilities and decisions from sorted neighbour lists.
+
+    ``uniform``: counts; ``distance``: weights 1/DTW (an exact match takes all the weight).
+    A tie between classes goes to the class of the nearest neighbour among the tied ones.
+    Returns (proba (n, n_classes), predicted class index (n,)).
+    """
+    neighbor_labels = np.asarray(neighbor_labels)
+    nq, k = neighbor_labels.shape
+    proba = np.zeros((nq, len(classes)))
+    pred = np.empty(nq, dtype=np.int64)
+    cls_index = {c: i for i, c in enumerate(classes)}
+    for q in range(nq):
+        labs = [cls_index[v] for v in neighbor_labels[q]]
+        d = np.sqrt(np.asarray(neighbor_d2[q], dtype=float))
+        if weights == "uniform":
+            w = np.ones(k)
+        elif weights == "distance":
+            if (d == 0).any():
+                w = (d == 0).astype(float)
+            else:
+                w = 1.0 / d
+        else:
+            raise ValueError(f"unknown weights {weights!r}")
+        for li, wi in zip(labs, w):
+            proba[q, li] += wi
+        top = proba[q].max()
+        tied = set(np.flatnonzero(proba[q] == top).tolist())
+        for li in labs:  # nearest first
+            if li in tied:
+                pred[q] = li
+                break
+        proba[q] /= proba[q].sum()
+    return proba, pred
