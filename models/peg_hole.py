@@ -1,0 +1,177 @@
+"""The peg and the block with a round hole, parametric.
+
+Reading of the thesis (figure 4.3): it prints a 16 x 16 x 13 "mm" block with a
+30 mm hole radius and a 25 mm peg radius of height 16 "mm"; only a centimetre
+reading of the block and peg sizes is consistent, so the defaults are a
+160 x 160 x 130 mm block with a 60 mm through-hole 130 mm deep, and a 50 mm peg
+160 mm long (5 mm radial clearance).
+
+Contact representation (chosen for fidelity and speed, see README):
+- the peg is a compliant-hydroelastic Drake ``Cylinder``; its tetrahedral mesh is
+  an n-sided prism (n = ceil(2 pi r / resolution_hint), 32 at the default 5 mm)
+  whose vertices lie on the cylinder's radius. That radius is set so that the
+  prism's vertex and flat radii straddle the nominal radius equally
+  (``collision_peg_radius``); a finer mesh is faithful too but costs contact time;
+- the block is rigid hydroelastic and made of primitive boxes: a square frame,
+  and a ring of ``hole_facets`` boxes whose inner faces are tangent to the
+  nominal hole circle, so the hole is a regular polygon circumscribing the
+  circle (64 facets: corners 0.04 mm beyond it). Boxes are far cheaper in
+  contact than a triangle mesh, and a compliant mesh could not have a hole.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PRESETS = ("thesis", "tight")
+
+
+@dataclass
+class PegHoleConfig:
+    """Geometry and contact parameters (SI units: m, kg, Pa, s/m)."""
+    peg_diameter: float = 0.050
+    peg_length: float = 0.160
+    peg_mass: float = 0.3
+    hole_diameter: float = 0.060
+    hole_depth: float = 0.130
+    block_height: float = 0.130
+    block_width: float = 0.160
+    chamfer: float = 0.0
+    friction: float = 0.3
+    peg_hydroelastic_modulus: float = 1e8
+    hunt_crossley_dissipation: float = 20.0
+    peg_resolution_hint: float = 0.005
+    hole_facets: int = 64
+    block_xy: list[float] = field(default_factory=lambda: [0.55, 0.0])
+
+    @property
+    def radial_clearance(self) -> float:
+        return 0.5 * (self.hole_diameter - self.peg_diameter)
+
+    def validate(self) -> "PegHoleConfig":
+        """Raise ValueError naming the offending field; return self."""
+        def need(ok, name, why):
+            if not ok:
+                raise ValueError(f"PegHoleConfig.{name} = {getattr(self, name)!r}: {why}")
+        for name in ("peg_diameter", "peg_length", "peg_mass", "hole_diameter",
+                     "hole_depth", "block_height", "block_width",
+                     "peg_hydroelastic_modulus", "peg_resolution_hint"):
+            need(float(getattr(self, name)) > 0, name, "must be positive")
+        need(self.hole_diameter > self.peg_diameter, "hole_diameter",
+             f"must exceed peg_diameter {self.peg_diameter} (radial clearance "
+             f"{self.radial_clearance:.4g} m must be positive)")
+        need(self.hole_depth <= self.block_height, "hole_depth",
+             f"must not exceed block_height {self.block_height}")
+        need(self.peg_length > self.hole_depth, "peg_length",
+             f"must exceed hole_depth {self.hole_depth} so the grasp stays out")
+        need(0 <= self.chamfer <= 0.25 * self.hole_depth, "chamfer",
+             "must be in [0, hole_depth / 4]")
+        need(self.block_width >= self.hole_diameter + 2 * self.chamfer + 0.02,
+             "block_width", "must leave at least 10 mm of wall around the hole")
+        need(self.friction >= 0, "friction", "must be >= 0")
+        need(self.hunt_crossley_dissipation >= 0, "hunt_crossley_dissipation",
+             "must be >= 0")
+        need(int(self.hole_facets) == self.hole_facets and self.hole_facets >= 16,
+             "hole_facets", "must be an integer >= 16")
+        need(len(self.block_xy) == 2, "block_xy", "must be [x, y]")
+        return self
+
+
+def peg_hole_preset(name: str, **overrides) -> PegHoleConfig:
+    """``thesis``: 5 mm radial clearance; ``tight``: 0.5 mm."""
+    if name not in PRESETS:
+        raise ValueError(f"preset {name!r} is unknown; choose one of {PRESETS}")
+    config = PegHoleConfig()
+    if name == "tight":
+        config.hole_diameter = config.peg_diameter + 2 * 0.0005
+    return dataclasses.replace(config, **overrides).validate()
+
+
+def peg_mesh_sides(radius: float, resolution_hint: float) -> int:
+    """Sides of Drake's compliant cylinder mesh (its rule, checked in tests)."""
+    return int(math.ceil(2 * math.pi * radius / resolution_hint - 1e-9))
+
+
+def collision_peg_radius(config: PegHoleConfig) -> float:
+    """Radius for the peg's collision Cylinder such that the n-gon prism of its
+    hydroelastic mesh has vertex radius r' and flat radius r' cos(pi/n) centred
+    on the nominal radius r (m)."""
+    r = 0.5 * config.peg_diameter
+    rc = r
+    for _ in range(5):
+        n = peg_mesh_sides(rc, config.peg_resolution_hint)
+        rc = 2 * r / (1 + math.cos(math.pi / n))
+    return rc
+
+
+def block_boxes(config: PegHoleConfig):
+    """The block as boxes: list of (name, size xyz, X_BkBox as (R, p)) in the
+    block frame Bk (origin at the block's bottom centre, z up)."""
+    W, h = config.block_width, config.block_height
+    R, c, M = 0.5 * config.hole_diameter, config.chamfer, int(config.hole_facets)
+    z_floor = h - config.hole_depth
+    a = R + c + 0.002                      # half-size of the frame's opening
+    boxes = []
+    eye = np.eye(3)
+    side = 0.5 * W - a
+    for s in (-1, 1):
+        boxes.append((f"frame_y{s:+d}", (W, side, h), (eye, (0, s * (a + side / 2), h / 2))))
+        boxes.append((f"frame_x{s:+d}", (side, 2 * a, h), (eye, (s * (a + side / 2), 0, h / 2))))
+    if z_floor > 0:
+        boxes.append(("floor", (2 * a, 2 * a, z_floor), (eye, (0, 0, z_floor / 2))))
+
+    def ring(tag, r_in, z0, z1):
+        t = a * math.sqrt(2) - r_in + 0.002
+        w = 2 * (r_in + t) * math.tan(math.pi / M) * 1.02
+        for i in range(M):
+            th = 2 * math.pi * i / M
+            Rz = np.array([[math.cos(th), -math.sin(th), 0],
+                           [math.sin(th), math.cos(th), 0], [0, 0, 1]])
+            p = Rz @ np.array([r_in + t / 2, 0, 0.5 * (z0 + z1)])
+            boxes.append((f"{tag}_{i}", (t, w, z1 - z0), (Rz, tuple(p))))
+
+    ring("wall", R, z_floor, h - c)
+    if c > 0:
+        ring("wall_top", R + c, h - c, h)
+        s = c / math.sqrt(2)
+        d = np.array([1.0, 0.0, -1.0]) / math.sqrt(2)   # outward-down, in the x-z plane
+        centre0 = np.array([R + c / 2, 0.0, h - c / 2]) + 0.5 * s * d
+        Ry = np.array([[math.cos(math.pi / 4), 0, math.sin(math.pi / 4)],
+                       [0, 1, 0], [-math.sin(math.pi / 4), 0, math.cos(math.pi / 4)]])
+        w = 2 * (R + 1.5 * c) * math.tan(math.pi / M) * 1.02
+        for i in range(M):
+            th = 2 * math.pi * i / M
+            Rz = np.array([[math.cos(th), -math.sin(th), 0],
+                           [math.sin(th), math.cos(th), 0], [0, 0, 1]])
+            boxes.append((f"chamfer_{i}", (s, w, c * math.sqrt(2)),
+                          (Rz @ Ry, tuple(Rz @ centre0))))
+    return boxes
+
+
+def hole_wall_planes(config: PegHoleConfig) -> np.ndarray:
+    """Unit outward normals (M x 2) of the hole's wall faces; each face lies at
+    distance hole_diameter / 2 from the hole axis."""
+    M = int(config.hole_facets)
+    th = 2 * np.pi * np.arange(M) / M
+    return np.stack([np.cos(th), np.sin(th)], axis=1)
+
+
+def effective_radial_clearance(config: PegHoleConfig, peg_vertices_xy: np.ndarray,
+                               n_directions: int = 3600) -> tuple[float, float]:
+    """Min and max, over horizontal directions, of how far the peg (given by
+    the boundary vertices of its actual hydroelastic mesh, in the hole frame,
+    axis-centred) can translate before a vertex crosses a wall face (m)."""
+    normals = hole_wall_planes(config)
+    R = 0.5 * config.hole_diameter
+    support = (peg_vertices_xy @ normals.T).max(axis=0)        # per face
+    th = 2 * np.pi * np.arange(n_directions) / n_directions
+    u = np.stack([np.cos(th), np.sin(th)], axis=1)
+    mu = u @ normals.T                                         # dirs x faces
+    with np.errstate(divide="ignore"):
+        limits = np.where(mu > 1e-12, (R - support)[None, :] / mu, np.inf)
+    reach = limits.min(axis=1)
+    return float(reach.min()), float(reach.max())
