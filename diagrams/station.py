@@ -223,3 +223,23 @@ def MeasureEffectiveRadialClearance(diagram, peg_hole: PegHoleConfig):
     V = np.array([mesh.vertex(i) for i in range(mesh.num_vertices())])
     # Vertices are in the geometry frame, which coincides with the peg frame.
     return effective_radial_clearance(peg_hole, V[:, :2])
+
+
+def MakeControllerPlant(config: StationConfig):
+    """A continuous 7-DoF plant of the arm, the welded hand and the grasped
+    peg's inertia, with frames EE and P, for the controller's model."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import SpatialInertia
+    c = config.peg_hole
+    plant = MultibodyPlant(0.0)
+    panda = AddPanda(plant, finger_opening=0.5 * c.peg_diameter)
+    peg = plant.AddRigidBody("peg", panda, SpatialInertia.SolidCylinderWithMass(
+        c.peg_mass, 0.5 * c.peg_diameter, c.peg_length, [0, 0, 1]))
+    hand = plant.GetFrameByName("panda_hand", panda)
+    plant.WeldFrames(hand, peg.body_frame(), X_EEPeg(c))
+    plant.AddFrame(FixedOffsetFrame("EE", hand, RigidTransform()))
+    plant.AddFrame(FixedOffsetFrame("P", peg.body_frame(),
+                                    RigidTransform([0, 0, -0.5 * c.peg_length])))
+    plant.Finalize()
+    plant.SetDefaultPositions(np.asarray(config.q0, float))
+    return plant

@@ -1,0 +1,187 @@
+"""Cartesian impedance controller (thesis eq. 3.5) with what a real Panda needs.
+
+    tau = J^T M_x [S e + D (V_des - V)] + g(q) [+ C(q, v) v] + N^T tau_null,
+    M_x = (J M^-1 J^T)^-1,  D = 2 xi sqrt(S),
+
+with e = (rotation error, position error) of the controlled frame (default the
+peg frame P) in the world frame, S the acceleration-level stiffness (s^-2),
+tau_null a joint posture PD projected by the dynamically consistent nullspace
+projector N^T = I - J^T Jbar^T, Jbar = M^-1 J^T M_x, torques saturated to the
+effort limits and slewed at most ``torque_rate_limit`` (Nm/s) per tick, as
+libfranka does. The commanded torque is held in discrete state: the only
+memory is the previous command that the rate limit needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from models.panda import ARM_EFFORT_LIMITS
+
+DIAGNOSTICS_SIZE = 6 + 7 + 7 + 1   # pose error, tau_desired, saturated, |tau| max
+
+
+def rotation_error(R_des, R) -> np.ndarray:
+    """Rotation vector (rad, world frame) of R_des R^T along the shortest path."""
+    q = (R_des @ R.inverse()).ToQuaternion()
+    w, v = q.w(), np.array([q.x(), q.y(), q.z()])
+    if w < 0:
+        w, v = -w, -v
+    s = np.linalg.norm(v)
+    if s < 1e-12:
+        return 2.0 * v
+    return 2.0 * np.arctan2(s, w) * v / s
+
+
+def pose_error(X_des: RigidTransform, X: RigidTransform) -> np.ndarray:
+    """(rotation error, position error) in the world frame: rad, m."""
+    return np.concatenate([rotation_error(X_des.rotation(), X.rotation()),
+                           X_des.translation() - X.translation()])
+
+
+class _Scratch:
+    """Per-context controller-plant context and the kinematics computed in it."""
+    def __init__(self, plant_context):
+        self.plant_context = plant_context
+        self.X_WC = None
+        self.J = None
+        self.M = None
+        self.tau_g = None
+        self.bias = None
+
+
+class CartesianImpedanceController(LeafSystem):
+    """Inputs: ``panda_state`` (q, v: 7 + 7; rad, rad/s), ``X_WC_desired``
+    (RigidTransform of the controlled frame C in the world; abstract),
+    ``V_WC_desired`` (spatial velocity (w, v) in the world, rad/s and m/s;
+    optional, zero when not connected).
+    Outputs: ``tau`` (7 Nm, the held command), ``diagnostics`` (pose error 6,
+    unsaturated torque 7, saturation flags 7, max |tau| / limit), ``X_WC``
+    (the controlled frame's pose from the measured joints and the grasp model)."""
+
+    def __init__(self, controller_plant, frame_name: str = "P", *,
+                 stiffness=(600, 600, 600, 1600, 1600, 1600),
+                 damping_ratio: float = 1.0,
+                 nullspace_stiffness: float = 10.0,
+                 q_nominal=None,
+                 coriolis: bool = False,
+                 torque_limits=ARM_EFFORT_LIMITS,
+                 torque_rate_limit: float = 1000.0,
+                 time_step: float = 0.001,
+                 initial_torque=None):
+        super().__init__()
+        S = np.asarray(stiffness, dtype=float)
+        if S.ndim == 1:
+            S = np.diag(S)
+        if S.shape != (6, 6) or not np.allclose(S, S.T) or np.linalg.eigvalsh(S).min() <= 0:
+            raise ValueError("stiffness must be 6 values or a 6x6 symmetric positive definite matrix (s^-2)")
+        if not 0.0 <= damping_ratio <= 1.0:
+            raise ValueError(f"damping_ratio = {damping_ratio}: must be in [0, 1]")
+        if damping_ratio == 0.0:
+            raise ValueError("damping_ratio = 0 gives D = 0, not positive definite: use (0, 1]")
+        if nullspace_stiffness < 0:
+            raise ValueError("nullspace_stiffness must be >= 0")
+        if torque_rate_limit <= 0 or time_step <= 0:
+            raise ValueError("torque_rate_limit and time_step must be positive")
+        w, V = np.linalg.eigh(S)
+        self._S = S
+        self._D = damping_ratio * 2.0 * (V @ np.diag(np.sqrt(w)) @ V.T)
+        self._k_null = float(nullspace_stiffness)
+        self._d_null = 2.0 * np.sqrt(self._k_null)
+        self._plant = controller_plant
+        self._frame = controller_plant.GetFrameByName(frame_name)
+        self._world = controller_plant.world_frame()
+        n = controller_plant.num_velocities()
+        if n != 7:
+            raise ValueError("controller_plant must have the 7 arm DoFs only")
+        self._q_nominal = (np.asarray(q_nominal, float) if q_nominal is not None
+                           else controller_plant.GetPositions(controller_plant.CreateDefaultContext()))
+        self._coriolis = bool(coriolis)
+        self._tau_max = np.asarray(torque_limits, dtype=float)
+        self._dtau_max = float(torque_rate_limit) * time_step
+
+        self._state_port = self.DeclareVectorInputPort("panda_state", 14)
+        self._X_des_port = self.DeclareAbstractInputPort(
+            "X_WC_desired", AbstractValue.Make(RigidTransform()))
+        self._V_des_port = self.DeclareVectorInputPort("V_WC_desired", 6)
+        self._scratch = self.DeclareCacheEntry(
+            description="controller plant kinematics",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    _Scratch(controller_plant.CreateDefaultContext())),
+                calc=self._CalcScratch),
+            prerequisites_of_calc={self._state_port.ticket()})
+        tau0 = np.zeros(7) if initial_torque is None else np.asarray(initial_torque, float)
+        self._tau_state = self.DeclareDiscreteState(tau0)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=time_step, offset_sec=0.0, update=self._UpdateTorque)
+        self.DeclareStateOutputPort("tau", self._tau_state)
+        self.DeclareVectorOutputPort("diagnostics", DIAGNOSTICS_SIZE, self._CalcDiagnostics)
+        self.DeclareAbstractOutputPort(
+            "X_WC", lambda: AbstractValue.Make(RigidTransform()),
+            lambda c, out: out.set_value(self._scratch.Eval(c).X_WC),
+            prerequisites_of_calc={self._scratch.ticket()})
+
+    # -- kinematics ---------------------------------------------------------
+    def _CalcScratch(self, context, value):
+        s = value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        pc = s.plant_context
+        self._plant.SetPositionsAndVelocities(pc, x)
+        s.X_WC = self._frame.CalcPoseInWorld(pc)
+        s.J = self._plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame, [0, 0, 0], self._world, self._world)
+        s.M = self._plant.CalcMassMatrix(pc)
+        s.tau_g = self._plant.CalcGravityGeneralizedForces(pc)
+        s.bias = self._plant.CalcBiasTerm(pc) if self._coriolis else None
+
+    def desired_torque(self, context) -> np.ndarray:
+        """The control law before saturation and rate limiting (Nm)."""
+        s = self._scratch.Eval(context)
+        x = self._state_port.Eval(context)
+        q, v = x[:7], x[7:]
+        X_des = self._X_des_port.Eval(context)
+        V_des = (self._V_des_port.Eval(context) if self._V_des_port.HasValue(context)
+                 else np.zeros(6))
+        e = pose_error(X_des, s.X_WC)
+        V = s.J @ v
+        xdd = self._S @ e + self._D @ (V_des - V)
+        M_inv = np.linalg.inv(s.M)
+        Lambda = np.linalg.inv(s.J @ M_inv @ s.J.T)
+        tau = s.J.T @ (Lambda @ xdd) - s.tau_g
+        if self._coriolis:
+            tau = tau + s.bias
+        if self._k_null > 0:
+            J_bar = M_inv @ s.J.T @ Lambda
+            N_T = np.eye(7) - s.J.T @ J_bar.T
+            tau = tau + N_T @ (self._k_null * (self._q_nominal - q) - self._d_null * v)
+        return tau
+
+    def limit(self, tau_desired, tau_previous) -> np.ndarray:
+        """Saturate to the effort limits, then slew-limit from the previous."""
+        tau = np.clip(tau_desired, -self._tau_max, self._tau_max)
+        return np.clip(tau, tau_previous - self._dtau_max, tau_previous + self._dtau_max)
+
+    def _UpdateTorque(self, context, discrete_state):
+        previous = context.get_discrete_state(self._tau_state).get_value()
+        discrete_state.set_value(self._tau_state, self.limit(self.desired_torque(context), previous))
+
+    def _CalcDiagnostics(self, context, output: BasicVector):
+        s = self._scratch.Eval(context)
+        tau_d = self.desired_torque(context)
+        tau = context.get_discrete_state(self._tau_state).get_value()
+        output.SetFromVector(np.concatenate([
+            pose_error(self._X_des_port.Eval(context), s.X_WC), tau_d,
+            (np.abs(tau_d) > self._tau_max).astype(float),
+            [np.max(np.abs(tau) / self._tau_max)]]))
+
+    def controller_plant(self):
+        return self._plant
+
+    def SetInitialTorque(self, context, tau):
+        context.SetDiscreteState(self._tau_state, np.asarray(tau, float))

@@ -1,0 +1,138 @@
+"""The thesis's trajectory generator: one learning-step displacement is split
+into small sub-set-points that the impedance controller tracks in turn."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+MAX_TRANSLATION = 0.010           # m per learning step
+MAX_ROTATION = math.pi / 50       # rad per learning step
+
+
+def clip_action(a, max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION):
+    """Scale the translation (m) and rotation (rad) parts to their norm limits."""
+    a = np.asarray(a, dtype=float).copy()
+    for sl, limit in ((slice(0, 3), max_translation), (slice(3, 6), max_rotation)):
+        n = np.linalg.norm(a[sl])
+        if n > limit:
+            a[sl] *= limit / n
+    return a
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A learning step: from X_start to X_goal in ``n`` sub-set-points, each
+    held ``ticks_per_substep`` ticks, then ``settle_ticks`` ticks at X_goal."""
+    X_start: RigidTransform
+    X_goal: RigidTransform
+    n: int
+    ticks_per_substep: int
+    settle_ticks: int
+    tick: int          # ticks elapsed since the plan started
+    count: int         # learning steps started so far
+
+    @property
+    def total_ticks(self) -> int:
+        return self.n * self.ticks_per_substep + self.settle_ticks
+
+    @property
+    def done(self) -> bool:
+        return self.tick >= self.total_ticks
+
+    def setpoint(self) -> RigidTransform:
+        i = min(self.n, self.tick // self.ticks_per_substep + 1) if self.n > 0 else 0
+        s = i / self.n if self.n > 0 else 1.0
+        p = (1 - s) * self.X_start.translation() + s * self.X_goal.translation()
+        q0 = self.X_start.rotation().ToQuaternion()
+        q1 = self.X_goal.rotation().ToQuaternion()
+        return RigidTransform(RotationMatrix(q0.slerp(s, q1)), p)
+
+
+def hold_plan(X: RigidTransform, count: int = 0) -> Plan:
+    return Plan(X, X, 0, 1, 0, 0, count)
+
+
+class TrajectorySubstepper(LeafSystem):
+    """Input ``action`` (dx, dy, dz, droll, dpitch, dyaw; m and rad, expressed
+    in the action frame A, default the hole frame) and ``X_WP`` (measured pose
+    of the controlled frame). When the current plan is done, the next tick
+    starts a new one from the measured pose with the clipped action.
+    Outputs: ``X_WP_desired`` (the current sub-set-point), ``X_WP_goal`` (the
+    plan's end), ``step_done`` (1 once the plan and its settle time are over),
+    ``step_count``."""
+
+    def __init__(self, *, R_WA=RotationMatrix(), substeps_per_mm: float = 10.0,
+                 ticks_per_substep: int = 1, settle_ticks: int = 30,
+                 min_substeps: int = 1, time_step: float = 0.001,
+                 X_WP_initial=RigidTransform(),
+                 max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION):
+        super().__init__()
+        if substeps_per_mm <= 0 or ticks_per_substep < 1 or settle_ticks < 0 or min_substeps < 1:
+            raise ValueError("substeps_per_mm > 0, ticks_per_substep >= 1, settle_ticks >= 0, min_substeps >= 1")
+        self._R_WA = RotationMatrix(R_WA)
+        self._per_mm = float(substeps_per_mm)
+        self._tps = int(ticks_per_substep)
+        self._settle = int(settle_ticks)
+        self._min_substeps = int(min_substeps)
+        self._max_t, self._max_r = float(max_translation), float(max_rotation)
+        self._action = self.DeclareVectorInputPort("action", 6)
+        self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
+        self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(X_WP_initial)))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=time_step, offset_sec=0.0, update=self._Update)
+        ticket = {self.abstract_state_ticket(self._plan)}
+        self.DeclareAbstractOutputPort(
+            "X_WP_desired", lambda: AbstractValue.Make(RigidTransform()),
+            lambda c, out: out.set_value(self.plan(c).setpoint()), prerequisites_of_calc=ticket)
+        self.DeclareAbstractOutputPort(
+            "X_WP_goal", lambda: AbstractValue.Make(RigidTransform()),
+            lambda c, out: out.set_value(self.plan(c).X_goal), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "step_done", 1, lambda c, out: out.SetFromVector([float(self.plan(c).done)]),
+            prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "step_count", 1, lambda c, out: out.SetFromVector([float(self.plan(c).count)]),
+            prerequisites_of_calc=ticket)
+
+    def plan(self, context) -> Plan:
+        return context.get_abstract_state(self._plan).get_value()
+
+    def num_substeps(self, action) -> int:
+        a = clip_action(action, self._max_t, self._max_r)
+        mm = 1000.0 * np.linalg.norm(a[:3])
+        # Rotation is slerped over the same sub-steps; one degree counts as 1 mm.
+        deg = math.degrees(np.linalg.norm(a[3:]))
+        return max(self._min_substeps, int(math.ceil(max(mm, deg) * self._per_mm - 1e-9)))
+
+    def step_ticks(self, action) -> int:
+        """Ticks that a learning step with this action lasts, settle included."""
+        return self.num_substeps(action) * self._tps + self._settle
+
+    def goal(self, X_WP: RigidTransform, action) -> RigidTransform:
+        a = clip_action(action, self._max_t, self._max_r)
+        p = X_WP.translation() + self._R_WA @ a[:3]
+        R_A = RotationMatrix(RollPitchYaw(a[3:]))
+        R = self._R_WA @ R_A @ self._R_WA.inverse() @ X_WP.rotation()
+        return RigidTransform(R, p)
+
+    def _Update(self, context, state):
+        plan = self.plan(context)
+        if plan.done:
+            action = self._action.Eval(context)
+            X = RigidTransform(self._X_WP.Eval(context))   # copy: Eval aliases the cache
+            plan = Plan(X, self.goal(X, action), self.num_substeps(action), self._tps,
+                        self._settle, 0, plan.count + 1)
+        else:
+            plan = dataclasses.replace(plan, tick=plan.tick + 1)
+        state.get_mutable_abstract_state(self._plan).set_value(plan)
+
+    def Hold(self, context, X_WP: RigidTransform):
+        """Reset: hold X_WP with a finished plan (step_count 0)."""
+        context.SetAbstractState(self._plan, hold_plan(RigidTransform(X_WP)))
