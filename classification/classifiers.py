@@ -122,6 +122,9 @@ class DTWKNNClassifier(BaseClassifier):
         Standardise each channel with the training set's mean and standard deviation
         (over all frames) before DTW; useful for demonstrations whose channels have
         different units.
+    n_timepoints : int or None, default None
+        Use only the last ``n_timepoints`` frames of each series (the thesis's cropped
+        variant); None uses the full series.
 
     Attributes
     ----------
@@ -131,15 +134,23 @@ class DTWKNNClassifier(BaseClassifier):
 
     _tags = dict(_COMMON_TAGS)
 
-    def __init__(self, n_neighbors="cv", k_grid=(1, 3, 5, 7, 9), window=None, weights="uniform", scale=False):
+    def __init__(self, n_neighbors="cv", k_grid=(1, 3, 5, 7, 9), window=None, weights="uniform", scale=False,
+                 n_timepoints=None):
         self.n_neighbors = n_neighbors
         self.k_grid = k_grid
         self.window = window
         self.weights = weights
         self.scale = scale
+        self.n_timepoints = n_timepoints
         super().__init__()
 
+    def _crop(self, series):
+        if self.n_timepoints is None:
+            return series
+        return [np.ascontiguousarray(s[max(0, s.shape[0] - int(self.n_timepoints)):]) for s in series]
+
     def _prep(self, series):
+        series = self._crop(series)
         if not self.scale:
             return series
         return [np.ascontiguousarray((s - self.mean_) / self.std_) for s in series]
@@ -147,7 +158,7 @@ class DTWKNNClassifier(BaseClassifier):
     def _fit(self, X, y):
         series = to_series_list(X)
         if self.scale:
-            allf = np.concatenate(series, axis=0)
+            allf = np.concatenate(self._crop(series), axis=0)
             self.mean_ = allf.mean(axis=0)
             std = allf.std(axis=0)
             self.std_ = np.where(std > 0, std, 1.0)
@@ -207,7 +218,7 @@ class DTWKNNClassifier(BaseClassifier):
     @classmethod
     def get_test_params(cls, parameter_set="default"):
         return [{"n_neighbors": 1}, {"n_neighbors": "cv", "k_grid": (1, 3), "window": 0.2,
-                                     "weights": "distance", "scale": True}]
+                                     "weights": "distance", "scale": True, "n_timepoints": 8}]
 
 
 class SVMClassifier(_FixedLengthMixin, BaseClassifier):

@@ -59,36 +59,70 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
 
     Returns the exact value when it is <= ub, and a value > ub (possibly inf) otherwise.
     ``cb[i]`` is a lower bound of the cost contributed by rows i..n-1 (cb[n] = 0).
+    Cells above ``ub`` are pruned from both ends of each row (EAPrunedDTW): a cell whose
+    true value is <= ub has an optimal path of cells <= ub, which are all computed, so its
+    value is exact; every other value is at least its true value.
     """
     n = a.shape[0]
     m = b.shape[0]
+    d = a.shape[1]
     inf = np.inf
     ub_s = ub * _SLACK
     prev[0] = 0.0
-    p_start = 0
+    p_start = 0  # computed columns of the previous row: [p_start, p_end]
     p_end = 0
-    p_lo = 0
+    p_lo = 0  # first column of the previous row with a value <= ub
     for i in range(1, n + 1):
-        jlo = max(1, i - w)
-        jhi = min(m, i + w)
-        start = max(jlo, p_lo)
+        jlo = i - w
+        if jlo < 1:
+            jlo = 1
+        jhi = i + w
+        if jhi > m:
+            jhi = m
+        start = jlo if jlo > p_lo else p_lo
         if start < 1:
             start = 1
+        cur[start - 1] = inf
         new_lo = -1
         rowmin = inf
-        last = start - 1
         left = inf
-        for j in range(start, jhi + 1):
-            dg = prev[j - 1] if (j - 1 >= p_start and j - 1 <= p_end) else inf
-            up = prev[j] if (j >= p_start and j <= p_end) else inf
-            if j > p_end and dg > ub and left > ub:
-                break
-            best = dg
-            if up < best:
-                best = up
+        # phase 1: columns that have both upper neighbours in the previous row
+        stop1 = p_end if p_end < jhi else jhi
+        j = start
+        while j <= stop1:
+            dg = prev[j - 1]
+            up = prev[j]
+            best = dg if dg < up else up
             if left < best:
                 best = left
-            v = _cost(a, i - 1, b, j - 1) + best
+            s = 0.0
+            for c in range(d):
+                e = a[i - 1, c] - b[j - 1, c]
+                s += e * e
+            v = s + best
+            cur[j] = v
+            left = v
+            if v <= ub:
+                if new_lo < 0:
+                    new_lo = j
+                if v < rowmin:
+                    rowmin = v
+            j += 1
+        # phase 2: beyond the previous row, only the diagonal (once) and the left cell
+        last = j - 1
+        while j <= jhi:
+            best = left
+            if j == p_end + 1:
+                dg = prev[j - 1]
+                if dg < best:
+                    best = dg
+            if best > ub:
+                break
+            s = 0.0
+            for c in range(d):
+                e = a[i - 1, c] - b[j - 1, c]
+                s += e * e
+            v = s + best
             cur[j] = v
             left = v
             last = j
@@ -97,6 +131,7 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
                     new_lo = j
                 if v < rowmin:
                     rowmin = v
+            j += 1
         if new_lo < 0:
             return inf
         if rowmin + cb[i] > ub_s:
@@ -251,30 +286,29 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
     key = np.empty(nt)
     best_d = np.empty(k)
     best_i = np.empty(k, dtype=np.int64)
+    full = r < 0.0 or r >= 1.0
     for qi in range(nq):
         q = queries[q_off[qi]:q_off[qi + 1]]
         n = q.shape[0]
         last_w = -1
         last_m = -1
+        if full:  # one envelope (the query's extremes) serves every candidate
+            envelope(q, maxm, n + maxm, lo, hi)
+        any_equal = False
         for c in range(nt):
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
-            w = window_radius(n, m, r)
-            if w != last_w or m != last_m:
-                envelope(q, m, w, lo, hi)
-                last_w = w
-                last_m = m
             kim = lb_kim(cand, q)
-            keo = lb_keogh_terms(cand, lo, hi, terms)
-            lb[c] = kim if kim > keo else keo
+            lb[c] = kim
             if m == n:
                 # Euclidean distance: an upper bound of DTW, a good visiting order
                 e = 0.0
                 for j in range(m):
                     e += _cost(cand, j, q, j)
                 key[c] = e
+                any_equal = True
             else:
-                key[c] = lb[c]
+                key[c] = kim
         order = np.argsort(key, kind="mergesort")
         for p in range(k):
             best_d[p] = np.inf
@@ -286,15 +320,22 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
             ub = best_d[k - 1]
             if lb[c] > ub * _SLACK:
                 stats[1] += 1
+                if not any_equal:
+                    # visiting in LB_Kim order: every later candidate is pruned too
+                    stats[1] += nt - p - 1
+                    break
                 continue
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
             w = window_radius(n, m, r)
-            if w != last_w or m != last_m:
+            if not full and (w != last_w or m != last_m):
                 envelope(q, m, w, lo, hi)
                 last_w = w
                 last_m = m
-            lb_keogh_terms(cand, lo, hi, terms)
+            keo = lb_keogh_terms(cand, lo, hi, terms)
+            if keo > ub * _SLACK:
+                stats[1] += 1
+                continue
             # cb[i]: LB_Keogh of the rows still to come after DTW row i (1-based), i.e.
             # of the 0-based candidate frames i..m-1
             acc = 0.0
