@@ -32,6 +32,7 @@ class SubstepperConfig:
     substeps_per_mm: float = 10.0
     ticks_per_substep: int = 1
     settle_ticks: int = 30
+    continue_threshold: float = 0.003
 
 
 @dataclass
@@ -60,7 +61,7 @@ def AddCompliantStack(builder, config: CompliantConfig):
     substepper = builder.AddNamedSystem("substepper", TrajectorySubstepper(
         R_WA=X_WH(config.station.peg_hole).rotation(), substeps_per_mm=s.substeps_per_mm,
         ticks_per_substep=s.ticks_per_substep, settle_ticks=s.settle_ticks,
-        time_step=config.station.time_step))
+        continue_threshold=s.continue_threshold, time_step=config.station.time_step))
     builder.Connect(station.GetOutputPort("panda_state"), controller.GetInputPort("panda_state"))
     builder.Connect(controller.GetOutputPort("tau"), station.GetInputPort("panda_actuation"))
     builder.Connect(controller.GetOutputPort("X_WC"), substepper.GetInputPort("X_WP"))

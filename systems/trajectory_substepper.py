@@ -63,7 +63,9 @@ class TrajectorySubstepper(LeafSystem):
     """Input ``action`` (dx, dy, dz, droll, dpitch, dyaw; m and rad, expressed
     in the action frame A, default the hole frame) and ``X_WP`` (measured pose
     of the controlled frame). When the current plan is done, the next tick
-    starts a new one from the measured pose with the clipped action.
+    starts a new one with the clipped action, from the measured pose, or from
+    the previous goal while the measured pose is within ``continue_threshold``
+    (m) of it.
     Outputs: ``X_WP_desired`` (the current sub-set-point), ``X_WP_goal`` (the
     plan's end), ``step_done`` (1 once the plan and its settle time are over),
     ``step_count``."""
@@ -72,8 +74,10 @@ class TrajectorySubstepper(LeafSystem):
                  ticks_per_substep: int = 1, settle_ticks: int = 30,
                  min_substeps: int = 1, time_step: float = 0.001,
                  X_WP_initial=RigidTransform(),
-                 max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION):
+                 max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION,
+                 continue_threshold: float = 0.0):
         super().__init__()
+        self._continue = float(continue_threshold)
         if substeps_per_mm <= 0 or ticks_per_substep < 1 or settle_ticks < 0 or min_substeps < 1:
             raise ValueError("substeps_per_mm > 0, ticks_per_substep >= 1, settle_ticks >= 0, min_substeps >= 1")
         self._R_WA = RotationMatrix(R_WA)
@@ -127,6 +131,11 @@ class TrajectorySubstepper(LeafSystem):
         if plan.done:
             action = self._action.Eval(context)
             X = RigidTransform(self._X_WP.Eval(context))   # copy: Eval aliases the cache
+            # Continue from the last goal while tracking it closely (no lag is
+            # lost); restart from the measured pose once blocked (no windup).
+            lag = np.linalg.norm(plan.X_goal.translation() - X.translation())
+            if plan.count > 0 and lag < self._continue:
+                X = plan.X_goal
             plan = Plan(X, self.goal(X, action), self.num_substeps(action), self._tps,
                         self._settle, 0, plan.count + 1)
         else:

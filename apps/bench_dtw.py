@@ -1,0 +1,105 @@
+"""1-NN DTW (full window) predict time: ours against sktime, aeon, tslearn and dtaidistance.
+
+Run from the repository root::
+
+    python -m apps.bench_dtw --json out/bench_dtw.json
+    python -m apps.bench_dtw --dataset GunPoint JapaneseVowels --repeats 5
+
+Every library classifies the same test set with the same training set, after a warm-up
+(compilation, reported as ``compile_s``); ``predict_s`` is the best of ``--repeats`` runs,
+single-threaded. ``agrees_with_reference`` compares with our brute-force search. Peers
+that are not installed (the optional ``bench`` extra) are reported as missing. The
+synthetic set is the thesis-style hold-out (69 train, 24 test) of the seeded demonstrations,
+channel-standardised with the training statistics, so all libraries see the same numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+DEFAULT_DATASETS = ("GunPoint", "BasicMotions", "JapaneseVowels", "synthetic")
+
+
+def _synthetic(seed):
+    import numpy as np
+
+    from classification.evaluate import holdout_split
+    from classification.synthesize import clean, synthesize_dataset
+
+    ds = clean(synthesize_dataset(seed=seed))
+    y = np.array([str(v) for v in ds.labels])
+    tr, te = holdout_split(y, 8, seed)
+    X = ds.series
+    allf = np.concatenate([X[i] for i in tr], axis=0)
+    mu, sd = allf.mean(axis=0), allf.std(axis=0)
+    sd[sd == 0] = 1.0
+    Z = [np.ascontiguousarray((x - mu) / sd) for x in X]
+    return [Z[i] for i in tr], y[tr], [Z[i] for i in te], y[te]
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m apps.bench_dtw", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="Data sets: names shipped with sktime (GunPoint, BasicMotions, JapaneseVowels, "
+                                       "...), NAME_TRAIN.ts paths, or 'synthetic'.")
+    p.add_argument("--dataset", nargs="+", default=list(DEFAULT_DATASETS), metavar="NAME")
+    p.add_argument("--library", nargs="+", metavar="LIB", help="peers to run (default: every installed one of "
+                                                               "sktime aeon tslearn dtaidistance)")
+    p.add_argument("--repeats", type=int, default=3, help="timed runs per library; the best is reported (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthetic set (default 0)")
+    p.add_argument("--json", metavar="PATH", help="write {'results': [...]} to PATH")
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code) if isinstance(e.code, int) else 2
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    from classification.benchmark import available_peers, speed_benchmark
+    from classification.demonstration import DemonstrationError, load_archive
+
+    peers = available_peers() if args.library is None else args.library
+    unknown = [lib for lib in peers if lib not in ("sktime", "aeon", "tslearn", "dtaidistance")]
+    if unknown:
+        print(f"error: unknown library {unknown}", file=sys.stderr)
+        return 2
+    data = {}
+    try:
+        for name in args.dataset:
+            data[name] = _synthetic(args.seed) if name == "synthetic" else load_archive(name)
+    except DemonstrationError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    missing = [lib for lib in ("aeon", "tslearn", "dtaidistance") if lib not in available_peers()]
+    results = []
+    for name, (Xtr, ytr, Xte, yte) in data.items():
+        label = Path(name).name.replace("_TRAIN.ts", "")
+
+        def show(r):
+            if r.get("predict_s") is None:
+                print(f"{label:>16s} {r['library']:>13s}  skipped: {r.get('skipped')}", flush=True)
+            else:
+                print(f"{label:>16s} {r['library']:>13s}  predict {r['predict_s']:.4f} s  compile {r['compile_s']:.2f} s  "
+                      f"accuracy {r['accuracy']:.3f}  agrees {r['agrees_with_reference']}", flush=True)
+
+        rows = speed_benchmark(label, Xtr, ytr, Xte, yte, libraries=peers, repeats=args.repeats, progress=show)
+        ours = rows[0]
+        if "ratio_to_fastest_peer" in ours:
+            print(f"{label:>16s}  ours / fastest peer ({ours['fastest_peer']}) = {ours['ratio_to_fastest_peer']:.3f}"
+                  f"  (target <= 0.2: {'met' if ours['ratio_to_fastest_peer'] <= 0.2 else 'MISSED'})", flush=True)
+        results += rows
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+        with os.fdopen(fd, "w") as f:
+            json.dump({"results": results, "missing_peers": missing, "repeats": args.repeats}, f, indent=2)
+        os.replace(tmp, path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

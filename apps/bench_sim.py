@@ -1,0 +1,92 @@
+"""Simulation benchmark: real-time factor of the compliant station (plant with
+hydroelastic contact + impedance controller + sub-stepper, 1 ms step, one core).
+
+    python -m apps.bench_sim --json bench_sim.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from apps.common import run_main, write_json
+
+
+def _scenario(config, p_HP, seconds, action):
+    from pydrake.math import RigidTransform
+    from pydrake.systems.analysis import Simulator
+    from diagrams.compliant import MakeCompliantStation, ResetCompliant
+    from diagrams.kinematics import SolvePoseIK
+    from diagrams.station import X_WH
+    diagram = MakeCompliantStation(config)
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    cplant = diagram.GetSubsystemByName("controller").controller_plant()
+    R = cplant.GetFrameByName("P").CalcPoseInWorld(cplant.CreateDefaultContext()).rotation()
+    X = RigidTransform(R, X_WH(config.station.peg_hole) @ np.asarray(p_HP, float))
+    q = SolvePoseIK(cplant, "P", X, config.station.q0)
+    ResetCompliant(diagram, ctx, q, config.station.peg_hole)
+    diagram.GetInputPort("action").FixValue(ctx, np.zeros(6))
+    sim.Initialize()
+    sim.AdvanceTo(0.05)                       # settle
+    t0, wall0 = ctx.get_time(), time.perf_counter()
+    k = 0
+    while ctx.get_time() < t0 + seconds:
+        diagram.GetInputPort("action").FixValue(ctx, action(k))
+        sim.AdvanceTo(ctx.get_time() + 0.13)
+        k += 1
+    wall = time.perf_counter() - wall0
+    sim_s = ctx.get_time() - t0
+    cr = diagram.GetOutputPort("contact_results").Eval(ctx)
+    return dict(rtf=sim_s / wall, ms_per_step=1000 * wall / (sim_s / config.station.time_step),
+                contacts=cr.num_hydroelastic_contacts() + cr.num_point_pair_contacts())
+
+
+def main_impl(argv=None):
+    p = argparse.ArgumentParser(prog="python -m apps.bench_sim", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per scenario")
+    p.add_argument("--preset", default="thesis")
+    p.add_argument("--json", metavar="PATH")
+    args = p.parse_args(argv)
+    import pydrake
+    from diagrams.compliant import CompliantConfig
+    from diagrams.station import MakePegInHoleStation, MeasureEffectiveRadialClearance, StationConfig
+    from models.peg_hole import peg_hole_preset
+    config = CompliantConfig(station=StationConfig(peg_hole=peg_hole_preset(args.preset)))
+    c = config.station.peg_hole
+    zero = lambda k: np.zeros(6)
+    sway = lambda k: np.array([0.01 if (k // 3) % 2 == 0 else -0.01, 0, 0, 0, 0, 0])
+    press = lambda k: np.array([0.004 if (k // 4) % 2 == 0 else -0.004, 0, -0.004, 0, 0, 0])
+    cases = {
+        "hold": _scenario(config, [-0.12, 0.0, 0.2], args.seconds, zero),
+        "free": _scenario(config, [-0.12, 0.0, 0.2], args.seconds, sway),
+        "in_hole": _scenario(config, [0.0, 0.0, 0.05], args.seconds, zero),
+        "contact": _scenario(config, [0.045, 0.0, c.hole_depth + 0.001], args.seconds, press),
+    }
+    lo, hi = MeasureEffectiveRadialClearance(MakePegInHoleStation(config.station), c)
+    from importlib.metadata import version
+    out = dict(drake_version=version("drake"),
+               time_step_s=config.station.time_step, preset=args.preset,
+               nominal_radial_clearance_m=c.radial_clearance,
+               effective_radial_clearance_m=lo, effective_radial_clearance_max_m=hi)
+    for name, r in cases.items():
+        out[f"rtf_{name}"] = r["rtf"]
+        out[f"ms_per_step_{name}"] = r["ms_per_step"]
+        out[f"contacts_{name}"] = r["contacts"]
+    for k, v in out.items():
+        print(f"{k:36s} {v:.4g}" if isinstance(v, float) else f"{k:36s} {v}")
+    if args.json:
+        write_json(args.json, out)
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,341 @@
+"""Recognise the task of a human demonstration: synthesize, evaluate, train, predict, benchmark.
+
+Run from the repository root as ``python -m apps.classify SUBCOMMAND --help``.
+
+Examples::
+
+    python -m apps.classify synthesize --out data/synthetic            # 93 demonstrations
+    python -m apps.classify evaluate --data data/synthetic --json out/eval.json --plots out/plots
+    python -m apps.classify train --data data/synthetic --method tsf --out out/tsf.npz
+    python -m apps.classify predict demo.csv --model out/tsf.npz
+    python -m apps.classify predict demo.csv                           # default model (cached)
+    python -m apps.classify benchmark --dataset GunPoint BasicMotions JapaneseVowels --json out/bench.json
+
+Exit status: 0 on success, 2 on bad input (a malformed file, an unknown data set or method,
+a file that is not a model of ours); in that case nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+class BadInput(Exception):
+    pass
+
+
+def _atomic_json(path, obj):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2, default=str)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def _check_output_path(path, what):
+    """Fail early (before any work) when an output location cannot be written."""
+    if path is None:
+        return
+    p = Path(path)
+    parent = p if what == "dir" else p.parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise BadInput(f"cannot write {path}: {probe} is not a writable folder")
+    if what == "dir" and p.exists() and not p.is_dir():
+        raise BadInput(f"{path} exists and is not a folder")
+
+
+def _progress(enabled):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return lambda **kw: tqdm(file=sys.stderr, **kw)
+
+
+def _load_data(path, max_gap, synthetic_seed=None):
+    from classification.demonstration import read_dataset
+
+    if str(path).startswith("synthetic"):
+        from classification.synthesize import clean, synthesize_dataset
+
+        n = None
+        if ":" in str(path):
+            try:
+                n = int(str(path).split(":", 1)[1])
+            except ValueError:
+                raise BadInput(f"--data {path}: expected synthetic or synthetic:N") from None
+        return clean(synthesize_dataset(n, seed=synthetic_seed or 0), max_gap=max_gap)
+    return read_dataset(path, max_gap=max_gap)
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def cmd_synthesize(args):
+    from classification.demonstration import write_dataset, write_npz
+    from classification.synthesize import SynthesisConfig, synthesize_dataset
+
+    out = Path(args.out)
+    if out.exists() and (out.is_file() or any(out.iterdir())):
+        raise BadInput(f"--out {out} exists and is not empty")
+    if args.n_per_class < 1:
+        raise BadInput("--n-per-class must be at least 1")
+    cfg = SynthesisConfig(left_handed_fraction=args.left_handed_fraction)
+    ds = synthesize_dataset(args.n_per_class, seed=args.seed, config=cfg)
+    if args.format == "npz":
+        write_npz(ds, out)
+    else:
+        write_dataset(ds, out, layout=args.format)
+    info = {"out": str(out), "n": len(ds), "seed": args.seed, "format": args.format,
+            "frames": [d.n_frames for d in ds.demonstrations]}
+    if args.json:
+        _atomic_json(args.json, info)
+    print(f"wrote {len(ds)} demonstrations ({args.n_per_class} per class, seed {args.seed}) to {out}")
+    return 0
+
+
+def cmd_evaluate(args):
+    from classification.evaluate import EVAL_METHODS, evaluate, plot, table_6_1_markdown
+
+    _check_output_path(args.json, "file")
+    _check_output_path(args.plots, "dir")
+    methods = args.methods
+    if methods:
+        bad = [m for m in methods if m not in EVAL_METHODS]
+        if bad:
+            raise BadInput(f"unknown method(s) {bad}; choose from {list(EVAL_METHODS)}")
+    if args.test:
+        args.splits = min(args.splits, 2)
+    ds = _load_data(args.data, args.max_gap, args.seed)
+    try:
+        res = evaluate(ds, n_splits=args.splits, seed=args.seed, methods=methods,
+                       n_per_class=args.test_per_class, progress=_progress(not args.quiet), test_mode=args.test)
+    except ValueError as e:
+        raise BadInput(str(e)) from None
+    res["data"] = str(args.data)
+    res["command"] = " ".join(["python -m apps.classify"] + sys.argv[1:]) if args.argv is None else \
+        " ".join(["python -m apps.classify"] + list(args.argv))
+    table = table_6_1_markdown(res)
+    res["table_6_1_markdown"] = table
+    if args.plots:
+        plots = Path(args.plots)
+        tmp = Path(tempfile.mkdtemp(prefix=".plots-", dir=plots.parent if plots.parent.exists() else None))
+        try:
+            written = plot(res, tmp)
+            plots.mkdir(parents=True, exist_ok=True)
+            res["plots"] = []
+            for p in written:
+                shutil.move(str(p), plots / p.name)
+                res["plots"].append(str(plots / p.name))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    if args.json:
+        _atomic_json(args.json, res)
+    print(table)
+    rep = res["repeated"]["results"]
+    for m, r in rep.items():
+        if r["accuracy_mean"] is not None:
+            print(f"{m:>26s}: {r['accuracy_mean']:.3f} ± {r['accuracy_std'] or 0:.3f} over {res['repeated']['n_splits']} splits")
+    return 0
+
+
+def cmd_train(args):
+    import numpy as np
+
+    from classification.classifiers import METHODS, make_classifier
+    from classification.demonstration import to_sktime_panel
+    from classification.model_io import save_model
+
+    if args.method not in METHODS:
+        raise BadInput(f"unknown method {args.method!r}")
+    _check_output_path(args.out, "file")
+    ds = _load_data(args.data, args.max_gap, args.seed)
+    labels = np.array([str(v) for v in ds.labels])
+    if len(set(labels.tolist())) < 2:
+        raise BadInput(f"--data {args.data}: need at least two classes")
+    clf = make_classifier(args.method, random_state=args.seed)
+    clf.fit(to_sktime_panel(ds.series), labels)
+    save_model(args.out, args.method, clf, ds.series, labels, seed=args.seed, extra={"data": str(args.data)})
+    info = {"model": str(args.out), "method": args.method, "n_train": len(ds), "classes": [str(c) for c in clf.classes_]}
+    if args.method == "dtw":
+        info["k"] = int(clf.n_neighbors_)
+    if args.json:
+        _atomic_json(args.json, info)
+    print(f"trained {args.method} on {len(ds)} demonstrations -> {args.out}")
+    return 0
+
+
+def cmd_predict(args):
+    from classification.demonstration import read_csv, to_sktime_panel
+    from classification.model_io import default_model, describe, load_model, read_meta
+
+    _check_output_path(args.json, "file")
+    demos = [read_csv(p, max_gap=args.max_gap) for p in args.demo]  # validate all before any work
+    if args.model:
+        read_meta(args.model)  # refuses foreign files before re-fitting
+        if not args.quiet:
+            print(describe(args.model), file=sys.stderr)
+        clf, meta = load_model(args.model)
+    else:
+        clf, meta = default_model(args.method, seed=0,
+                                  progress=None if args.quiet else (lambda m: print(m, file=sys.stderr)))
+    proba = clf.predict_proba(to_sktime_panel([d.values for d in demos]))
+    pred = clf.predict(to_sktime_panel([d.values for d in demos]))
+    classes = [str(c) for c in clf.classes_]
+    out = []
+    for p, d, lab, pr in zip(args.demo, demos, pred, proba):
+        out.append({"file": str(p), "label": str(lab), "probabilities": {c: float(v) for c, v in zip(classes, pr)},
+                    "n_frames": d.n_frames})
+        probs = "  ".join(f"{c}={v:.3f}" for c, v in zip(classes, pr))
+        print(f"{p}: {lab}   ({probs})")
+    if args.json:
+        _atomic_json(args.json, {"model": str(args.model or "default:" + meta["method"]), "method": meta["method"],
+                                 "predictions": out})
+    return 0
+
+
+def cmd_benchmark(args):
+    from classification.benchmark import ARCHIVE_METHODS, archive_benchmark
+    from classification.demonstration import DemonstrationError, archive_names, load_archive
+
+    _check_output_path(args.json, "file")
+    methods = args.method or list(ARCHIVE_METHODS)
+    bad = [m for m in methods if m not in ARCHIVE_METHODS]
+    if bad:
+        raise BadInput(f"unknown method(s) {bad}; choose from {list(ARCHIVE_METHODS)}")
+    for name in args.dataset:  # fail before any work
+        try:
+            load_archive(name)
+        except DemonstrationError as e:
+            raise BadInput(f"{e}") from None
+    res = archive_benchmark(args.dataset, methods, seed=args.seed, progress=_progress(not args.quiet))
+    for r in res:
+        pub = f"  published {r['published']:.3f}" if r.get("published") is not None else ""
+        print(f"{r['dataset']:>16s} {r['method']:>11s}  accuracy {r['accuracy']:.3f}  fit {r['fit_s']:.2f} s  "
+              f"predict {r['predict_s']:.2f} s{pub}")
+    if args.json:
+        _atomic_json(args.json, {"results": res, "available": archive_names()})
+    return 0
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def build_parser():
+    from classification.demonstration import DEFAULT_MAX_GAP
+
+    p = argparse.ArgumentParser(
+        prog="python -m apps.classify",
+        description="Which task does a human demonstration show (pick-and-place, peg-in-hole, screw)? "
+                    "Synthesize demonstrations, run the thesis's evaluation, train and use classifiers, "
+                    "benchmark them on public UEA/UCR archive data.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Data: a folder with one subfolder of CSV files per class, or a labels.csv (file,label), or an .npz "
+               "written by 'synthesize --format npz'; 'synthetic' (or synthetic:N per class) generates the seeded set. "
+               "Each CSV: header 't' + 34 channels (see docs/classification.md). Exit status 2 on bad input.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+
+    def common(sp, data=True):
+        sp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+        sp.add_argument("--json", metavar="PATH", help="write machine-readable results to PATH")
+        sp.add_argument("--quiet", action="store_true", help="no progress bars")
+        if data:
+            sp.add_argument("--max-gap", type=int, default=DEFAULT_MAX_GAP, metavar="FRAMES",
+                            help=f"fill landmark dropouts (NaN) of up to FRAMES frames by interpolation "
+                                 f"(default {DEFAULT_MAX_GAP}; 0: reject any NaN)")
+
+    s = sub.add_parser("synthesize", help="write a seeded synthetic data set of demonstrations",
+                       description="Generate realistic demonstrations of the three tasks (see classification/synthesize.py).")
+    s.add_argument("--out", required=True, help="output folder (or .npz file with --format npz); must not exist or be empty")
+    s.add_argument("--n-per-class", type=int, default=31, help="demonstrations per task (default 31, 93 in all)")
+    s.add_argument("--format", choices=("folders", "labels", "npz"), default="folders",
+                   help="one subfolder per class (default), a flat folder with labels.csv, or one NPZ file")
+    s.add_argument("--left-handed-fraction", type=float, default=0.1, help="share of left-handed demonstrators (default 0.1)")
+    common(s, data=False)
+    s.set_defaults(func=cmd_synthesize)
+
+    e = sub.add_parser("evaluate", help="the thesis's evaluation: Table 6.1, figures 6.1 and 6.2",
+                       description="Hold-out of 8 per class (as the thesis) plus repeated stratified splits; "
+                                   "TSF, TSF fewer hand features, TSF without object, DTW+kNN, SVM, MiniRocket.")
+    e.add_argument("--data", required=True, help="data set folder, .npz, or 'synthetic'")
+    e.add_argument("--plots", metavar="DIR", help="write figure_6_1.png, figure_6_2.png, accuracy_repeated.png to DIR")
+    e.add_argument("--splits", type=int, default=20, help="repeated stratified splits (default 20)")
+    e.add_argument("--test-per-class", type=int, default=8, help="test demonstrations per class (default 8, 24 in all)")
+    e.add_argument("--methods", nargs="+", metavar="METHOD", help="subset of the table's columns, e.g. 'TSF' 'DTW+kNN'")
+    e.add_argument("--test", action="store_true", help="smoke run: 2 splits, small forests and kernels")
+    common(e)
+    e.set_defaults(func=cmd_evaluate)
+
+    t = sub.add_parser("train", help="train a classifier and write a model file",
+                       description="Train on a data set and write our model file (NPZ, no pickle).")
+    t.add_argument("--data", required=True, help="data set folder, .npz, or 'synthetic'")
+    t.add_argument("--method", required=True, choices=("tsf", "dtw", "svm", "minirocket"))
+    t.add_argument("--out", required=True, metavar="MODEL", help="model file to write (.npz)")
+    common(t)
+    t.set_defaults(func=cmd_train)
+
+    r = sub.add_parser("predict", help="label demonstration CSV files",
+                       description="Print the label and the class probabilities of each demonstration. Without "
+                                   "--model the default model is trained at first use from the seeded synthetic "
+                                   "data set and cached under .cache/classification (or $D2A_CACHE_DIR).")
+    r.add_argument("demo", nargs="+", metavar="DEMO.csv")
+    r.add_argument("--model", metavar="MODEL", help="model file written by 'train'")
+    r.add_argument("--method", default="minirocket", choices=("tsf", "dtw", "svm", "minirocket"),
+                   help="method of the default model when --model is not given (default minirocket)")
+    common(r)
+    r.set_defaults(func=cmd_predict)
+
+    b = sub.add_parser("benchmark", help="accuracy on public UEA/UCR archive data sets",
+                       description="Standard train/test split of data sets shipped with sktime (loaded offline) or "
+                                   "of NAME_TRAIN.ts paths (NAME_TEST.ts beside them).")
+    b.add_argument("--dataset", nargs="+", required=True, metavar="NAME", help="e.g. GunPoint BasicMotions JapaneseVowels")
+    b.add_argument("--method", nargs="+", metavar="METHOD", help="dtw svm tsf tsf-concat minirocket (default: all)")
+    common(b, data=False)
+    b.set_defaults(func=cmd_benchmark)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help (0) or a usage error (2)
+        return int(e.code) if isinstance(e.code, int) else EXIT_BAD_INPUT
+    args.argv = argv
+    from classification.demonstration import DemonstrationError, DemonstrationWarning
+    from classification.model_io import ModelFormatError
+
+    warnings.simplefilter("ignore", FutureWarning)
+    warnings.simplefilter("always", DemonstrationWarning)
+    _show = warnings.showwarning
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, DemonstrationWarning):
+            print(f"warning: {message}", file=sys.stderr)
+        else:
+            _show(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = showwarning
+    try:
+        return args.func(args)
+    except (BadInput, DemonstrationError, ModelFormatError, FileExistsError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""Run seeded peg-in-hole episodes with a policy and report the success rate.
+
+    python -m apps.insert --policy nominal --episodes 20 --seed 0 --json out.json
+    python -m apps.insert --policy spiral --hole-xy-error 0.008 --episodes 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from apps.common import UsageError, run_main, serve_until_interrupted, start_meshcat, write_json
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="python -m apps.insert", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", default="nominal",
+                   help="nominal (residual 0) or spiral (scripted Archimedean search)")
+    p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i")
+    p.add_argument("--preset", default="thesis", help="geometry: thesis (5 mm radial clearance) or tight (0.5 mm)")
+    p.add_argument("--friction", default="small", choices=["small", "big"],
+                   help="Coulomb friction: small (0.3) or big (1.0), thesis figure 6.3")
+    p.add_argument("--hole-xy-error", type=float, default=0.0,
+                   help="radius (m) of the disk from which the hole-estimate error is drawn")
+    p.add_argument("--horizon", type=int, default=60, help="learning steps per episode")
+    p.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
+    p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
+    p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
+    return p
+
+
+def make_policy(name, config):
+    from diagrams.baselines import NominalPolicy, SpiralSearchPolicy
+    if name == "nominal":
+        return NominalPolicy()
+    if name == "spiral":
+        return SpiralSearchPolicy(lam=config.mixer.lam,
+                                  hole_depth=config.compliant.station.peg_hole.hole_depth)
+    raise UsageError(f"unknown policy {name!r}: use nominal or spiral")
+
+
+def make_task_config(args):
+    from diagrams.peg_in_hole import TaskConfig
+    from models.peg_hole import peg_hole_preset
+    config = TaskConfig(hole_xy_error=args.hole_xy_error, horizon=args.horizon)
+    config.compliant.station.peg_hole = peg_hole_preset(
+        args.preset, friction=0.3 if args.friction == "small" else 1.0)
+    return config.validate()
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
+    if args.episodes < 1:
+        raise UsageError("--episodes must be >= 1")
+    config = make_task_config(args)
+    policy = make_policy(args.policy, config)
+    from tqdm import tqdm
+    from diagrams.episode import PegInHoleEpisode, run_episode
+    meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
+    episode = PegInHoleEpisode(config, meshcat)
+    vis = episode.diagram.GetSubsystemByName("meshcat_visualizer") if meshcat else None
+    if args.record:
+        vis.StartRecording()
+    records = []
+    bar = tqdm(range(args.episodes), desc=f"{args.policy}", unit="ep", file=sys.stderr)
+    for i in bar:
+        records.append(run_episode(episode, policy, args.seed + i))
+        bar.set_postfix(success=f"{np.mean([r['success'] for r in records]):.2f}")
+    if args.record:
+        vis.StopRecording()
+        vis.PublishRecording()
+        from pathlib import Path
+        Path(args.record).write_text(meshcat.StaticHtml())
+        print(f"replay written to {args.record}")
+    sim = sum(r["sim_s"] for r in records)
+    wall = sum(r["wall_s"] for r in records)
+    summary = dict(policy=args.policy, preset=args.preset, friction=args.friction,
+                   hole_xy_error=args.hole_xy_error, seed=args.seed, n_episodes=len(records),
+                   success_rate=float(np.mean([r["success"] for r in records])),
+                   mean_steps=float(np.mean([r["steps"] for r in records])),
+                   mean_steps_successful=float(np.mean([r["steps"] for r in records if r["success"]]))
+                   if any(r["success"] for r in records) else None,
+                   mean_sim_s=sim / len(records), mean_wall_s=wall / len(records), rtf=sim / wall,
+                   max_contact_force_n=float(max(r["max_contact_force_n"] for r in records)),
+                   slip_count=int(sum(r["slip_steps"] > 0 for r in records)), records=records)
+    print(f"{args.policy}: success {summary['success_rate']:.2%} over {len(records)} episodes, "
+          f"mean steps {summary['mean_steps']:.1f}, {summary['mean_wall_s']:.2f} s wall per episode, "
+          f"rtf {summary['rtf']:.2f}")
+    if args.json:
+        write_json(args.json, summary)
+    if meshcat is not None and not args.record:
+        serve_until_interrupted(meshcat)
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""Show the peg-in-hole scene in Meshcat and run a short scripted motion.
+
+    python -m apps.show_scene --record scene.html
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from apps.common import run_main, serve_until_interrupted, start_meshcat
+
+
+def scripted_motion(meshcat, seconds: float, preset: str = "thesis", record=None):
+    """The compliant station moves the peg over the hole and down into it."""
+    from pydrake.systems.analysis import Simulator
+    from diagrams.compliant import CompliantConfig, MakeCompliantStation, ResetCompliant
+    from diagrams.station import StationConfig, X_WH
+    from models.peg_hole import peg_hole_preset
+    config = CompliantConfig(station=StationConfig(peg_hole=peg_hole_preset(preset)))
+    diagram = MakeCompliantStation(config, meshcat)
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    X0 = ResetCompliant(diagram, ctx, config.station.q0, config.station.peg_hole)
+    vis = diagram.GetSubsystemByName("meshcat_visualizer")
+    if record:
+        vis.StartRecording()
+    target = X_WH(config.station.peg_hole).translation()
+    waypoints = [X0.translation() + [0, 0, 0.0], [target[0], target[1], X0.translation()[2]],
+                 target + [0, 0, 0.03]]
+    sub = diagram.GetSubsystemByName("substepper")
+    for wp in waypoints:
+        while ctx.get_time() < seconds:
+            X = diagram.GetOutputPort("X_WP").Eval(ctx)
+            d = np.asarray(wp) - X.translation()
+            if np.linalg.norm(d) < 0.002:
+                break
+            diagram.GetInputPort("action").FixValue(ctx, np.concatenate([np.clip(d, -0.01, 0.01), np.zeros(3)]))
+            count = sub.plan(sub.GetMyContextFromRoot(ctx)).count
+            while sub.plan(sub.GetMyContextFromRoot(ctx)).count == count or \
+                    not sub.plan(sub.GetMyContextFromRoot(ctx)).done:
+                sim.AdvanceTo(ctx.get_time() + 0.001)
+    if record:
+        vis.StopRecording()
+        vis.PublishRecording()
+        Path(record).write_text(meshcat.StaticHtml())
+        print(f"replay written to {record}")
+    return diagram.GetOutputPort("X_WP").Eval(ctx)
+
+
+def main_impl(argv=None):
+    p = argparse.ArgumentParser(prog="python -m apps.show_scene", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay")
+    p.add_argument("--seconds", type=float, default=6.0, help="simulated seconds at most")
+    p.add_argument("--preset", default="thesis", help="thesis or tight")
+    p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
+    args = p.parse_args(argv)
+    meshcat = start_meshcat(args.host)
+    X = scripted_motion(meshcat, args.seconds, args.preset, args.record)
+    print(f"peg bottom at {np.round(X.translation(), 4)} m (world)")
+    serve_until_interrupted(meshcat)
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

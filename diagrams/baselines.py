@@ -1,0 +1,62 @@
+"""Baseline residual policies: ``nominal`` (a_l = 0) and ``spiral`` search."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from systems.trajectory_substepper import MAX_TRANSLATION
+
+
+class NominalPolicy:
+    """The residual is zero: the nominal region policy alone."""
+    def reset(self, seed=None):
+        pass
+
+    def __call__(self, observation):
+        return np.zeros(6)
+
+
+class SpiralSearchPolicy:
+    """Nominal plus an Archimedean spiral around the estimated hole once the
+    descending peg is stopped on the surface (the tracking error P_t shows a
+    blocked descent); stops searching once the peg has dropped into the hole.
+
+    r = pitch * theta / (2 pi); consecutive targets ``arc_step`` apart (m)."""
+
+    def __init__(self, *, lam: float, hole_depth: float, pitch: float = 0.006,
+                 arc_step: float = 0.004, max_radius: float = 0.016,
+                 blocked_threshold: float = 0.002):
+        if not 0 <= lam < 1:
+            raise ValueError("lam must be in [0, 1) for the residual to act")
+        self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
+        self._top = hole_depth
+        self._pitch, self._arc, self._rmax = pitch, arc_step, max_radius
+        self._blocked = blocked_threshold
+        self.reset()
+
+    def reset(self, seed=None):
+        self._searching = False
+        self._theta = 0.0
+
+    def target(self, theta):
+        r = self._pitch * theta / (2 * math.pi)
+        return np.array([r * math.cos(theta), r * math.sin(theta)])
+
+    def __call__(self, observation):
+        P_t, P_g = observation[:3], observation[7:10]
+        a = np.zeros(6)
+        inside = P_g[2] < self._top - 0.005
+        if inside:
+            self._searching = False
+            return a
+        if not self._searching and P_t[2] < -self._blocked and P_g[2] < self._top + 0.01:
+            self._searching = True
+        if self._searching:
+            r = max(self._pitch * self._theta / (2 * math.pi), self._pitch / 2)
+            self._theta += self._arc / r
+            if self._pitch * self._theta / (2 * math.pi) > self._rmax:
+                self._theta = 0.0
+            a[:2] = np.clip((self.target(self._theta) - P_g[:2]) * self._gain, -1, 1)
+        return a

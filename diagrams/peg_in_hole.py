@@ -1,0 +1,115 @@
+"""The full peg-in-hole task diagram (thesis figure 4.7)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.compliant import AddCompliantStack, CompliantConfig
+from diagrams.station import AddStationVisualizers, X_WH
+from systems.body_frame_pose import BodyFramePose
+from systems.lambda_mixer import LambdaMixer
+from systems.nominal_region_policy import NominalRegionPolicy
+from systems.peg_hole_observer import PegHoleObserver
+
+
+@dataclass
+class NominalConfig:
+    plane_height: float = 0.01
+    align_radius: float = 0.002
+    search_radius: float = 0.015
+    step: float = 0.010
+    descend_step: float = 0.010
+
+
+@dataclass
+class MixerConfig:
+    mode: str = "region"
+    lam: float = 0.8
+    lambda_outside: float = 0.99
+    decay_scale: float = 0.13
+
+
+@dataclass
+class TaskConfig:
+    compliant: CompliantConfig = field(default_factory=CompliantConfig)
+    nominal: NominalConfig = field(default_factory=NominalConfig)
+    mixer: MixerConfig = field(default_factory=MixerConfig)
+    success_tolerance: float = 0.005
+    horizon: int = 60
+    hole_xy_error: float = 0.0
+    hole_yaw_error: float = 0.0
+    # Initial peg bottom position in the true hole frame: a box (m) near the block.
+    initial_min: list[float] = field(default_factory=lambda: [-0.14, -0.05, 0.005])
+    initial_max: list[float] = field(default_factory=lambda: [-0.11, 0.05, 0.03])
+
+    def validate(self) -> "TaskConfig":
+        self.compliant.station.validate()
+        if self.success_tolerance <= 0:
+            raise ValueError(f"TaskConfig.success_tolerance = {self.success_tolerance}: must be positive (m)")
+        if int(self.horizon) != self.horizon or self.horizon < 1:
+            raise ValueError(f"TaskConfig.horizon = {self.horizon}: must be a positive integer")
+        if self.hole_xy_error < 0:
+            raise ValueError(f"TaskConfig.hole_xy_error = {self.hole_xy_error}: must be >= 0 (m)")
+        if self.hole_yaw_error < 0:
+            raise ValueError(f"TaskConfig.hole_yaw_error = {self.hole_yaw_error}: must be >= 0 (rad)")
+        if any(lo > hi for lo, hi in zip(self.initial_min, self.initial_max)) or \
+                len(self.initial_min) != 3 or len(self.initial_max) != 3:
+            raise ValueError("TaskConfig.initial_min must be <= initial_max, 3 values each (m)")
+        return self
+
+
+def MakePegInHole(config: TaskConfig, meshcat=None):
+    """Input ``a_l`` (6, residual action in [-1, 1]). Outputs
+    ``observations`` (10), ``reward``, ``success``, ``slipped``, ``lambda``,
+    ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``, ``contact_results``,
+    ``panda_state``, ``tau``. One learning step is one sub-stepper plan."""
+    config = dataclasses.replace(config).validate()
+    station_config = config.compliant.station
+    builder = DiagramBuilder()
+    station, controller, substepper = AddCompliantStack(builder, config.compliant)
+    plant = station.GetSubsystemByName("plant")
+    peg = plant.GetBodyByName("peg")
+    L = station_config.peg_hole.peg_length
+    true_pose = builder.AddNamedSystem("peg_true_pose", BodyFramePose(
+        int(peg.index()), RigidTransform([0, 0, -0.5 * L])))
+    observer = builder.AddNamedSystem("observer", PegHoleObserver(
+        X_WH(station_config.peg_hole), success_tolerance=config.success_tolerance))
+    n = config.nominal
+    nominal = builder.AddNamedSystem("nominal_policy", NominalRegionPolicy(
+        hole_depth=station_config.peg_hole.hole_depth, plane_height=n.plane_height,
+        align_radius=n.align_radius, search_radius=n.search_radius, step=n.step,
+        descend_step=n.descend_step))
+    m = config.mixer
+    mixer = builder.AddNamedSystem("mixer", LambdaMixer(
+        m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale))
+    builder.Connect(station.GetOutputPort("body_poses"), true_pose.GetInputPort("body_poses"))
+    builder.Connect(true_pose.GetOutputPort("X_WF"), observer.GetInputPort("X_WP_true"))
+    builder.Connect(controller.GetOutputPort("X_WC"), observer.GetInputPort("X_WP"))
+    builder.Connect(substepper.GetOutputPort("X_WP_goal"), observer.GetInputPort("X_WP_goal"))
+    builder.Connect(observer.GetOutputPort("p_HP_estimated"), nominal.GetInputPort("p_HP"))
+    builder.Connect(observer.GetOutputPort("p_HP_estimated"), mixer.GetInputPort("p_HP"))
+    builder.Connect(nominal.GetOutputPort("a_n"), mixer.GetInputPort("a_n"))
+    builder.Connect(nominal.GetOutputPort("region"), mixer.GetInputPort("region"))
+    builder.Connect(mixer.GetOutputPort("a_t"), substepper.GetInputPort("action"))
+    builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
+    for name in ("observations", "reward", "success", "slipped"):
+        builder.ExportOutput(observer.GetOutputPort(name), name)
+    builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")
+    builder.ExportOutput(mixer.GetOutputPort("a_t"), "a_t")
+    builder.ExportOutput(nominal.GetOutputPort("a_n"), "a_n")
+    builder.ExportOutput(nominal.GetOutputPort("region"), "region")
+    builder.ExportOutput(substepper.GetOutputPort("step_done"), "step_done")
+    builder.ExportOutput(substepper.GetOutputPort("step_count"), "step_count")
+    for name in ("contact_results", "panda_state"):
+        builder.ExportOutput(station.GetOutputPort(name), name)
+    builder.ExportOutput(controller.GetOutputPort("tau"), "tau")
+    if meshcat is not None:
+        AddStationVisualizers(builder, plant, station.GetSubsystemByName("scene_graph"),
+                              meshcat, contact=station_config.visualize_contact)
+    diagram = builder.Build()
+    diagram.set_name("peg_in_hole")
+    return diagram

@@ -1,0 +1,68 @@
+"""The residual mix of eq. 4.2: a_t = lambda a_n + (1 - lambda) a_l, clipped."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.nominal_region_policy import REGION_III
+from systems.trajectory_substepper import MAX_ROTATION, MAX_TRANSLATION, clip_action
+
+MODES = ("constant", "region", "decayed")
+
+
+class LambdaMixer(LeafSystem):
+    """Inputs: ``a_n`` (6; m, rad), ``a_l`` (6, normalised to [-1, 1] and scaled
+    here to 10 mm and pi/50 rad), ``region`` (1), ``p_HP`` (3, m).
+    Outputs: ``a_t`` (6; m, rad, clipped to 10 mm and pi/50 rad), ``lambda``.
+
+    Modes: ``constant`` (lambda everywhere), ``region`` (lambda_outside in
+    regions I and II, lambda in III; thesis: 0.99 outside), ``decayed`` (in III,
+    lambda = clip(||p_HP|| / decay_scale, lambda_min, 1))."""
+
+    def __init__(self, mode: str = "region", lam: float = 0.5, *,
+                 lambda_outside: float = 0.99, decay_scale: float = 0.13,
+                 lambda_min: float = 0.01):
+        super().__init__()
+        if mode not in MODES:
+            raise ValueError(f"mode = {mode!r}: choose one of {MODES}")
+        for name, value in (("lam", lam), ("lambda_outside", lambda_outside),
+                            ("lambda_min", lambda_min)):
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} = {value}: must be in [0, 1]")
+        if decay_scale <= 0:
+            raise ValueError("decay_scale must be positive (m)")
+        self._mode, self._lam = mode, float(lam)
+        self._outside, self._scale, self._min = lambda_outside, decay_scale, lambda_min
+        self._scale_l = np.array([MAX_TRANSLATION] * 3 + [MAX_ROTATION] * 3)
+        self._a_n = self.DeclareVectorInputPort("a_n", 6)
+        self._a_l = self.DeclareVectorInputPort("a_l", 6)
+        self._region = self.DeclareVectorInputPort("region", 1)
+        self._p = self.DeclareVectorInputPort("p_HP", 3)
+        self.DeclareVectorOutputPort("a_t", 6, self._CalcMix)
+        self.DeclareVectorOutputPort("lambda", 1, self._CalcLambda)
+
+    def lam(self, region: int, p_HP) -> float:
+        if self._mode == "constant":
+            return self._lam
+        if region != REGION_III:
+            return self._outside
+        if self._mode == "region":
+            return self._lam
+        return float(np.clip(np.linalg.norm(p_HP) / self._scale, self._min, 1.0))
+
+    def mix(self, a_n, a_l, region, p_HP) -> np.ndarray:
+        lam = self.lam(region, p_HP)
+        a_l = np.clip(np.asarray(a_l, float), -1.0, 1.0) * self._scale_l
+        return clip_action(lam * np.asarray(a_n, float) + (1.0 - lam) * a_l)
+
+    def _inputs(self, context):
+        return (self._a_n.Eval(context), self._a_l.Eval(context),
+                int(round(self._region.Eval(context)[0])), self._p.Eval(context))
+
+    def _CalcMix(self, context, output: BasicVector):
+        output.SetFromVector(self.mix(*self._inputs(context)))
+
+    def _CalcLambda(self, context, output: BasicVector):
+        a_n, a_l, region, p = self._inputs(context)
+        output.SetFromVector([self.lam(region, p)])

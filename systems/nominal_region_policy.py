@@ -1,0 +1,65 @@
+"""The thesis's nominal policy (section 4.1.3, figure 4.6), by regions.
+
+Heights are measured in the (estimated) hole frame H, whose origin is the hole
+bottom; the block top is at ``hole_depth``. Regions:
+  I   below plane Pi1 and outside the search zone: rise toward Pi1;
+  II  at or above Pi1 and not aligned with the opening: move horizontally to it;
+  III aligned with the opening (any height), or below Pi1 inside the search
+      zone: descend by a constant small displacement, also after contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+REGION_I, REGION_II, REGION_III = 1, 2, 3
+
+
+class NominalRegionPolicy(LeafSystem):
+    """Input ``p_HP`` (peg bottom in the estimated hole frame, m).
+    Outputs ``a_n`` (dx, dy, dz, droll, dpitch, dyaw in H; m, rad) and
+    ``region`` (1, 2 or 3)."""
+
+    def __init__(self, *, hole_depth: float, plane_height: float = 0.02,
+                 align_radius: float = 0.002, search_radius: float = 0.015,
+                 step: float = 0.010, descend_step: float = 0.008):
+        super().__init__()
+        for name, value in dict(hole_depth=hole_depth, plane_height=plane_height,
+                                align_radius=align_radius, search_radius=search_radius,
+                                step=step, descend_step=descend_step).items():
+            if not value > 0:
+                raise ValueError(f"{name} = {value}: must be positive (m)")
+        if search_radius < align_radius:
+            raise ValueError("search_radius must be >= align_radius")
+        self._z1 = hole_depth + plane_height
+        self._align, self._search = align_radius, search_radius
+        self._step, self._down = step, descend_step
+        self._p = self.DeclareVectorInputPort("p_HP", 3)
+        self.DeclareVectorOutputPort("a_n", 6, self._CalcAction)
+        self.DeclareVectorOutputPort("region", 1, self._CalcRegion)
+
+    def region(self, p_HP) -> int:
+        rho = float(np.hypot(p_HP[0], p_HP[1]))
+        if rho <= self._align or (p_HP[2] < self._z1 and rho <= self._search):
+            return REGION_III
+        return REGION_II if p_HP[2] >= self._z1 else REGION_I
+
+    def action(self, p_HP) -> np.ndarray:
+        a = np.zeros(6)
+        region = self.region(p_HP)
+        if region == REGION_I:
+            a[2] = min(self._step, self._z1 + 0.5 * self._step - p_HP[2])
+        elif region == REGION_II:
+            d = -np.asarray(p_HP[:2], float)
+            n = np.linalg.norm(d)
+            a[:2] = d if n <= self._step else d * (self._step / n)
+        else:
+            a[2] = -self._down
+        return a
+
+    def _CalcAction(self, context, output: BasicVector):
+        output.SetFromVector(self.action(self._p.Eval(context)))
+
+    def _CalcRegion(self, context, output: BasicVector):
+        output.SetFromVector([float(self.region(self._p.Eval(context)))])

@@ -1,0 +1,88 @@
+"""Observation, reward and termination of the peg-in-hole task (thesis 4.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+OBSERVATION_SIZE = 10
+SLIP_REWARD = -2.0
+
+
+def quaternion_error(R_des: RotationMatrix, R: RotationMatrix) -> np.ndarray:
+    """(w, x, y, z) of R_des R^T, with w >= 0."""
+    q = (R_des @ R.inverse()).ToQuaternion()
+    v = np.array([q.w(), q.x(), q.y(), q.z()])
+    return -v if v[0] < 0 else v
+
+
+class PegHoleObserver(LeafSystem):
+    """Inputs: ``X_WP_goal`` (the step's final set-point), ``X_WP`` (peg pose from
+    the joints and the grasp model), ``X_WP_true`` (the peg's actual pose).
+    Numeric parameter ``hole_estimate_error`` (dx, dy, dz in m, dyaw in rad):
+    the estimated hole frame is the true one displaced by it; drawn at reset.
+
+    Outputs: ``observations`` (P_t 3, Q_t 4, P_g 3: the step's position and
+    quaternion error and the peg position, all in the estimated hole frame),
+    ``p_HP_estimated`` (3), ``reward`` (-||p_HP|| in the true frame, -2 once the
+    peg has slipped), ``success`` (1 when within ``success_tolerance`` of the
+    hole bottom), ``slipped`` (1 when the peg is more than ``slip_tolerance``
+    from where the grasp model puts it)."""
+
+    def __init__(self, X_WH: RigidTransform, *, success_tolerance: float = 0.005,
+                 slip_tolerance: float = 0.01):
+        super().__init__()
+        if success_tolerance <= 0 or slip_tolerance <= 0:
+            raise ValueError("success_tolerance and slip_tolerance must be positive (m)")
+        self._X_WH = RigidTransform(X_WH)
+        self._tol, self._slip = success_tolerance, slip_tolerance
+        self._goal = self.DeclareAbstractInputPort("X_WP_goal", AbstractValue.Make(RigidTransform()))
+        self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
+        self._X_true = self.DeclareAbstractInputPort("X_WP_true", AbstractValue.Make(RigidTransform()))
+        self._error = self.DeclareNumericParameter(BasicVector(np.zeros(4)))
+        self.DeclareVectorOutputPort("observations", OBSERVATION_SIZE, self._CalcObservations)
+        self.DeclareVectorOutputPort("p_HP_estimated", 3, self._CalcEstimated)
+        self.DeclareVectorOutputPort("reward", 1, self._CalcReward)
+        self.DeclareVectorOutputPort("success", 1, self._CalcSuccess)
+        self.DeclareVectorOutputPort("slipped", 1, self._CalcSlipped)
+
+    def X_WH_estimated(self, context) -> RigidTransform:
+        e = context.get_numeric_parameter(self._error).get_value()
+        return RigidTransform(self._X_WH.rotation() @ RotationMatrix.MakeZRotation(e[3]),
+                              self._X_WH.translation() + e[:3])
+
+    def SetHoleEstimateError(self, context, dx, dy, dz=0.0, dyaw=0.0):
+        context.get_mutable_numeric_parameter(self._error).SetFromVector([dx, dy, dz, dyaw])
+
+    def observation(self, context) -> np.ndarray:
+        X_HW = self.X_WH_estimated(context).inverse()
+        goal, X = X_HW @ self._goal.Eval(context), X_HW @ self._X_WP.Eval(context)
+        return np.concatenate([goal.translation() - X.translation(),
+                               quaternion_error(goal.rotation(), X.rotation()),
+                               X.translation()])
+
+    def p_HP_true(self, context) -> np.ndarray:
+        return (self._X_WH.inverse() @ self._X_true.Eval(context)).translation()
+
+    def slipped(self, context) -> bool:
+        d = self._X_true.Eval(context).translation() - self._X_WP.Eval(context).translation()
+        return bool(np.linalg.norm(d) > self._slip)
+
+    def _CalcObservations(self, context, output):
+        output.SetFromVector(self.observation(context))
+
+    def _CalcEstimated(self, context, output):
+        X = self.X_WH_estimated(context).inverse() @ self._X_WP.Eval(context)
+        output.SetFromVector(X.translation())
+
+    def _CalcReward(self, context, output):
+        r = SLIP_REWARD if self.slipped(context) else -np.linalg.norm(self.p_HP_true(context))
+        output.SetFromVector([r])
+
+    def _CalcSuccess(self, context, output):
+        output.SetFromVector([float(np.linalg.norm(self.p_HP_true(context)) <= self._tol)])
+
+    def _CalcSlipped(self, context, output):
+        output.SetFromVector([float(self.slipped(context))])

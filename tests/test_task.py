@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from diagrams.peg_in_hole import MakePegInHole, TaskConfig
+from systems.lambda_mixer import LambdaMixer
+from systems.nominal_region_policy import (REGION_I, REGION_II, REGION_III,
+                                           NominalRegionPolicy)
+from systems.peg_hole_observer import PegHoleObserver
+
+
+def policy():
+    return NominalRegionPolicy(hole_depth=0.13, plane_height=0.01, align_radius=0.002,
+                               search_radius=0.015, step=0.01, descend_step=0.008)
+
+
+@pytest.mark.parametrize("p, region", [
+    ([0.1, 0.0, 0.05], REGION_I), ([0.1, 0.0, 0.1399], REGION_I),
+    ([0.1, 0.0, 0.14], REGION_II), ([0.0021, 0.0, 0.2], REGION_II),
+    ([0.002, 0.0, 0.2], REGION_III), ([0.014, 0.0, 0.139], REGION_III),
+    ([0.016, 0.0, 0.139], REGION_I)])
+def test_region_boundaries_at_the_planes(p, region):
+    sys = policy()
+    ctx = sys.CreateDefaultContext()
+    sys.GetInputPort("p_HP").FixValue(ctx, p)
+    assert sys.GetOutputPort("region").Eval(ctx)[0] == region
+
+
+def test_region_actions():
+    sys = policy()
+    np.testing.assert_allclose(sys.action([0.1, 0, 0.05]), [0, 0, 0.01, 0, 0, 0])
+    np.testing.assert_allclose(sys.action([0.1, 0, 0.139]), [0, 0, 0.006, 0, 0, 0])
+    np.testing.assert_allclose(sys.action([0.03, 0.04, 0.2]), [-0.006, -0.008, 0, 0, 0, 0])
+    np.testing.assert_allclose(sys.action([0.003, 0.004, 0.2]), [-0.003, -0.004, 0, 0, 0, 0])
+    np.testing.assert_allclose(sys.action([0.001, 0, 0.05]), [0, 0, -0.008, 0, 0, 0])
+
+
+def _mix(mixer, a_n, a_l, region, p):
+    ctx = mixer.CreateDefaultContext()
+    for name, v in (("a_n", a_n), ("a_l", a_l), ("region", [region]), ("p_HP", p)):
+        mixer.GetInputPort(name).FixValue(ctx, v)
+    return mixer.GetOutputPort("a_t").Eval(ctx), mixer.GetOutputPort("lambda").Eval(ctx)[0]
+
+
+def test_mixer_constant_mode_arithmetic():
+    a_n = np.array([0.004, 0, -0.002, 0, 0, 0.01])
+    a_l = np.array([0.5, -0.5, 0, 0, 0, -1.0])
+    a, lam = _mix(LambdaMixer("constant", 0.25), a_n, a_l, REGION_II, [0, 0, 0.1])
+    expected = 0.25 * a_n + 0.75 * a_l * np.array([0.01] * 3 + [np.pi / 50] * 3)
+    np.testing.assert_allclose(a, expected)
+    assert lam == 0.25
+
+
+def test_mixer_region_mode():
+    m = LambdaMixer("region", 0.6, lambda_outside=0.99)
+    _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_I, [0, 0, 0.2])
+    assert lam == 0.99
+    _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.2])
+    assert lam == 0.6
+
+
+def test_mixer_decayed_mode_and_clipping():
+    m = LambdaMixer("decayed", decay_scale=0.13)
+    _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.065])
+    assert lam == pytest.approx(0.5)
+    _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.5])
+    assert lam == 1.0
+    a, _ = _mix(LambdaMixer("constant", 0.0), np.zeros(6), [1, 1, 1, 1, 1, 1], REGION_III, [0, 0, 0])
+    assert np.linalg.norm(a[:3]) == pytest.approx(0.01)
+    assert np.linalg.norm(a[3:]) == pytest.approx(np.pi / 50)
+
+
+@pytest.mark.parametrize("kw", [dict(mode="random"), dict(mode="constant", lam=1.5)])
+def test_mixer_rejects_bad_config(kw):
+    with pytest.raises(ValueError, match="mode|lam"):
+        LambdaMixer(**kw)
+
+
+def test_observation_reward_success_on_hand_built_poses():
+    X_WH = RigidTransform([0.5, 0.0, 0.0])
+    obs = PegHoleObserver(X_WH)
+    ctx = obs.CreateDefaultContext()
+    goal = RigidTransform(RollPitchYaw(0, 0, 0.1), [0.5, 0.0, 0.10])
+    actual = RigidTransform([0.5, 0.003, 0.12])
+    obs.GetInputPort("X_WP_goal").FixValue(ctx, goal)
+    obs.GetInputPort("X_WP").FixValue(ctx, actual)
+    obs.GetInputPort("X_WP_true").FixValue(ctx, actual)
+    o = obs.GetOutputPort("observations").Eval(ctx)
+    np.testing.assert_allclose(o[:3], [0, -0.003, -0.02], atol=1e-12)
+    np.testing.assert_allclose(o[3:7], [np.cos(0.05), 0, 0, np.sin(0.05)], atol=1e-12)
+    np.testing.assert_allclose(o[7:], [0, 0.003, 0.12], atol=1e-12)
+    assert obs.GetOutputPort("reward").Eval(ctx)[0] == pytest.approx(-np.hypot(0.003, 0.12))
+    assert obs.GetOutputPort("success").Eval(ctx)[0] == 0
+    # An estimate error moves the observation but not the reward.
+    obs.SetHoleEstimateError(ctx, 0.008, 0.0)
+    o = obs.GetOutputPort("observations").Eval(ctx)
+    np.testing.assert_allclose(o[7:], [-0.008, 0.003, 0.12], atol=1e-12)
+    assert obs.GetOutputPort("reward").Eval(ctx)[0] == pytest.approx(-np.hypot(0.003, 0.12))
+    obs.GetInputPort("X_WP_true").FixValue(ctx, RigidTransform([0.5, 0.002, 0.003]))
+    assert obs.GetOutputPort("success").Eval(ctx)[0] == 1
+    assert obs.GetOutputPort("slipped").Eval(ctx)[0] == 1       # 12 cm from the grasp model
+    assert obs.GetOutputPort("reward").Eval(ctx)[0] == -2.0
+
+
+@pytest.fixture(scope="module")
+def task_diagram():
+    return MakePegInHole(TaskConfig())
+
+
+def test_no_feedthrough_from_a_l_to_observations(task_diagram):
+    a_l = task_diagram.GetInputPort("a_l").get_index()
+    obs = task_diagram.GetOutputPort("observations").get_index()
+    assert not task_diagram.HasDirectFeedthrough(a_l, obs)
+    task_diagram.CreateDefaultContext()     # builds: no algebraic loop
+
+
+@pytest.mark.parametrize("field, value", [("horizon", 0), ("hole_xy_error", -0.001),
+                                          ("success_tolerance", 0.0)])
+def test_invalid_task_config_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        MakePegInHole(TaskConfig(**{field: value}))
+
+
+def test_seeded_episode_is_deterministic():
+    from diagrams.baselines import NominalPolicy
+    from diagrams.episode import PegInHoleEpisode
+    ep = PegInHoleEpisode(TaskConfig(hole_xy_error=0.008))
+    runs = []
+    for _ in range(2):
+        obs = [ep.reset(7)]
+        for _ in range(4):
+            obs.append(ep.step(NominalPolicy()(obs[-1]))[0])
+        runs.append(np.array(obs))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.linalg.norm(runs[0][-1][7:] - runs[0][0][7:]) > 0.02     # it moved
