@@ -26,14 +26,15 @@ class SpiralSearchPolicy:
     r = pitch * theta / (2 pi); consecutive targets ``arc_step`` apart (m)."""
 
     def __init__(self, *, lam: float, hole_depth: float, pitch: float = 0.006,
-                 arc_step: float = 0.004, max_radius: float = 0.016,
-                 blocked_threshold: float = 0.002):
+                 arc_step: float = 0.004, max_radius: float = 0.014,
+                 blocked_threshold: float = 0.002, lift: float = 1.0):
         if not 0 <= lam < 1:
             raise ValueError("lam must be in [0, 1) for the residual to act")
         self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
         self._top = hole_depth
         self._pitch, self._arc, self._rmax = pitch, arc_step, max_radius
         self._blocked = blocked_threshold
+        self._lift = float(lift)
         self.reset()
 
     def reset(self, seed=None):
@@ -59,4 +60,5 @@ class SpiralSearchPolicy:
             if self._pitch * self._theta / (2 * math.pi) > self._rmax:
                 self._theta = 0.0
             a[:2] = np.clip((self.target(self._theta) - P_g[:2]) * self._gain, -1, 1)
+            a[2] = self._lift          # press lightly while sliding
         return a

@@ -19,16 +19,17 @@ from systems.peg_hole_observer import PegHoleObserver
 @dataclass
 class NominalConfig:
     plane_height: float = 0.01
-    align_radius: float = 0.002
-    search_radius: float = 0.015
+    align_radius: float = 0.003
+    search_radius: float = 0.02
     step: float = 0.010
-    descend_step: float = 0.010
+    descend_step: float = 0.020     # unclipped; with lambda = 0.5 it gives 10 mm per step
+    diagonal_approach: bool = True
 
 
 @dataclass
 class MixerConfig:
     mode: str = "region"
-    lam: float = 0.8
+    lam: float = 0.5
     lambda_outside: float = 0.99
     decay_scale: float = 0.13
 
@@ -82,7 +83,9 @@ def MakePegInHole(config: TaskConfig, meshcat=None):
     nominal = builder.AddNamedSystem("nominal_policy", NominalRegionPolicy(
         hole_depth=station_config.peg_hole.hole_depth, plane_height=n.plane_height,
         align_radius=n.align_radius, search_radius=n.search_radius, step=n.step,
-        descend_step=n.descend_step))
+        descend_step=n.descend_step, peg_radius=0.5 * station_config.peg_hole.peg_diameter,
+        block_half_width=(0.5 * station_config.peg_hole.block_width
+                          if n.diagonal_approach else None)))
     m = config.mixer
     mixer = builder.AddNamedSystem("mixer", LambdaMixer(
         m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale))

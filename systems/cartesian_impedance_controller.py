@@ -149,17 +149,17 @@ class CartesianImpedanceController(LeafSystem):
         V_des = (self._V_des_port.Eval(context) if self._V_des_port.HasValue(context)
                  else np.zeros(6))
         e = pose_error(X_des, s.X_WC)
-        V = s.J @ v
-        xdd = self._S @ e + self._D @ (V_des - V)
-        M_inv = np.linalg.inv(s.M)
-        Lambda = np.linalg.inv(s.J @ M_inv @ s.J.T)
-        tau = s.J.T @ (Lambda @ xdd) - s.tau_g
+        J = s.J
+        xdd = self._S @ e + self._D @ (V_des - J @ v)
+        M_inv_JT = np.linalg.solve(s.M, J.T)                  # M^-1 J^T (7 x 6)
+        Lambda = np.linalg.inv(J @ M_inv_JT)                  # M_x
+        tau = J.T @ (Lambda @ xdd) - s.tau_g
         if self._coriolis:
             tau = tau + s.bias
         if self._k_null > 0:
-            J_bar = M_inv @ s.J.T @ Lambda
-            N_T = np.eye(7) - s.J.T @ J_bar.T
-            tau = tau + N_T @ (self._k_null * (self._q_nominal - q) - self._d_null * v)
+            # N^T tau0 = tau0 - J^T Jbar^T tau0, Jbar^T = Lambda J M^-1.
+            tau0 = self._k_null * (self._q_nominal - q) - self._d_null * v
+            tau = tau + tau0 - J.T @ (Lambda @ (M_inv_JT.T @ tau0))
         return tau
 
     def limit(self, tau_desired, tau_previous) -> np.ndarray:

@@ -2,7 +2,9 @@
 
 Heights are measured in the (estimated) hole frame H, whose origin is the hole
 bottom; the block top is at ``hole_depth``. Regions:
-  I   below plane Pi1 and outside the search zone: rise toward Pi1;
+  I   below plane Pi1 and outside the search zone: rise toward Pi1 (and, while
+      the peg is clear of the block's footprint, approach it horizontally too:
+      a diagonal move, when ``block_half_width`` is given);
   II  at or above Pi1 and not aligned with the opening: move horizontally to it;
   III aligned with the opening (any height), or below Pi1 inside the search
       zone: descend by a constant small displacement, also after contact.
@@ -23,7 +25,8 @@ class NominalRegionPolicy(LeafSystem):
 
     def __init__(self, *, hole_depth: float, plane_height: float = 0.02,
                  align_radius: float = 0.002, search_radius: float = 0.015,
-                 step: float = 0.010, descend_step: float = 0.008):
+                 step: float = 0.010, descend_step: float = 0.016,
+                 block_half_width: float | None = None, peg_radius: float = 0.025):
         super().__init__()
         for name, value in dict(hole_depth=hole_depth, plane_height=plane_height,
                                 align_radius=align_radius, search_radius=search_radius,
@@ -35,6 +38,9 @@ class NominalRegionPolicy(LeafSystem):
         self._z1 = hole_depth + plane_height
         self._align, self._search = align_radius, search_radius
         self._step, self._down = step, descend_step
+        # Keep-out half-size (max-norm, m) of the block's footprint for the peg.
+        self._keep_out = (None if block_half_width is None
+                          else block_half_width + peg_radius + 0.01)
         self._p = self.DeclareVectorInputPort("p_HP", 3)
         self.DeclareVectorOutputPort("a_n", 6, self._CalcAction)
         self.DeclareVectorOutputPort("region", 1, self._CalcRegion)
@@ -50,6 +56,11 @@ class NominalRegionPolicy(LeafSystem):
         region = self.region(p_HP)
         if region == REGION_I:
             a[2] = min(self._step, self._z1 + 0.5 * self._step - p_HP[2])
+            if self._keep_out is not None:
+                a[:2] = self._approach_outside_footprint(np.asarray(p_HP[:2], float))
+                n = np.linalg.norm(a[:3])
+                if n > self._step:
+                    a[:3] *= self._step / n
         elif region == REGION_II:
             d = -np.asarray(p_HP[:2], float)
             n = np.linalg.norm(d)
@@ -57,6 +68,19 @@ class NominalRegionPolicy(LeafSystem):
         else:
             a[2] = -self._down
         return a
+
+    def _approach_outside_footprint(self, p_xy) -> np.ndarray:
+        """Horizontal step toward the hole that keeps max(|x|, |y|) >= keep-out."""
+        if np.max(np.abs(p_xy)) <= self._keep_out:
+            return np.zeros(2)
+        d = -p_xy / np.linalg.norm(p_xy) * self._step
+        lo, hi = 0.0, 1.0                  # largest fraction of d that stays outside
+        if np.max(np.abs(p_xy + d)) >= self._keep_out:
+            return d
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if np.max(np.abs(p_xy + mid * d)) >= self._keep_out else (lo, mid)
+        return lo * d
 
     def _CalcAction(self, context, output: BasicVector):
         output.SetFromVector(self.action(self._p.Eval(context)))

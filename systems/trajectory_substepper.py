@@ -3,12 +3,12 @@ into small sub-set-points that the impedance controller tracks in turn."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -55,8 +55,36 @@ class Plan:
         return RigidTransform(RotationMatrix(q0.slerp(s, q1)), p)
 
 
-def hold_plan(X: RigidTransform, count: int = 0) -> Plan:
-    return Plan(X, X, 0, 1, 0, 0, count)
+# The plan lives in a discrete state vector (cheap to copy, unlike an abstract
+# Python object): p_start 3, quaternion_start 4 (w x y z), p_goal 3,
+# quaternion_goal 4, n, tick, count.
+_STATE_SIZE = 17
+
+
+def _pose_to_vector(X: RigidTransform) -> np.ndarray:
+    q = X.rotation().ToQuaternion()
+    return np.concatenate([X.translation(), [q.w(), q.x(), q.y(), q.z()]])
+
+
+def _vector_to_pose(x) -> RigidTransform:
+    return RigidTransform(Quaternion(x[3:7] / np.linalg.norm(x[3:7])), x[:3])
+
+
+def _slerp(q0, q1, s) -> np.ndarray:
+    """Unit-quaternion slerp (w x y z) along the shortest path."""
+    d = float(np.dot(q0, q1))
+    if d < 0:
+        q1, d = -q1, -d
+    if d > 1.0 - 1e-12:
+        q = q0 + s * (q1 - q0)
+    else:
+        th = np.arccos(d)
+        q = (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
+    return q / np.linalg.norm(q)
+
+
+def _plan_vector(X_start, X_goal, n, tick, count) -> np.ndarray:
+    return np.concatenate([_pose_to_vector(X_start), _pose_to_vector(X_goal), [n, tick, count]])
 
 
 class TrajectorySubstepper(LeafSystem):
@@ -88,13 +116,15 @@ class TrajectorySubstepper(LeafSystem):
         self._max_t, self._max_r = float(max_translation), float(max_rotation)
         self._action = self.DeclareVectorInputPort("action", 6)
         self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
-        self._plan = self.DeclareAbstractState(AbstractValue.Make(hold_plan(X_WP_initial)))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(
+        # A finished, empty plan (tick = settle) holds X_WP_initial.
+        self._plan = self.DeclareDiscreteState(
+            _plan_vector(X_WP_initial, X_WP_initial, 0, self._settle, 0))
+        self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=time_step, offset_sec=0.0, update=self._Update)
-        ticket = {self.abstract_state_ticket(self._plan)}
+        ticket = {self.discrete_state_ticket(self._plan)}
         self.DeclareAbstractOutputPort(
             "X_WP_desired", lambda: AbstractValue.Make(RigidTransform()),
-            lambda c, out: out.set_value(self.plan(c).setpoint()), prerequisites_of_calc=ticket)
+            self._CalcSetpoint, prerequisites_of_calc=ticket)
         self.DeclareAbstractOutputPort(
             "X_WP_goal", lambda: AbstractValue.Make(RigidTransform()),
             lambda c, out: out.set_value(self.plan(c).X_goal), prerequisites_of_calc=ticket)
@@ -105,8 +135,18 @@ class TrajectorySubstepper(LeafSystem):
             "step_count", 1, lambda c, out: out.SetFromVector([float(self.plan(c).count)]),
             prerequisites_of_calc=ticket)
 
+    def _CalcSetpoint(self, context, output):
+        x = context.get_discrete_state(self._plan).get_value()
+        n, tick = int(x[14]), int(x[15])
+        i = min(n, tick // self._tps + 1) if n > 0 else 0
+        s = i / n if n > 0 else 1.0
+        p = (1 - s) * x[0:3] + s * x[7:10]
+        output.set_value(RigidTransform(Quaternion(_slerp(x[3:7], x[10:14], s)), p))
+
     def plan(self, context) -> Plan:
-        return context.get_abstract_state(self._plan).get_value()
+        x = context.get_discrete_state(self._plan).get_value()
+        return Plan(_vector_to_pose(x[:7]), _vector_to_pose(x[7:14]), int(x[14]), self._tps,
+                    self._settle, int(x[15]), int(x[16]))
 
     def num_substeps(self, action) -> int:
         a = clip_action(action, self._max_t, self._max_r)
@@ -126,22 +166,22 @@ class TrajectorySubstepper(LeafSystem):
         R = self._R_WA @ R_A @ self._R_WA.inverse() @ X_WP.rotation()
         return RigidTransform(R, p)
 
-    def _Update(self, context, state):
-        plan = self.plan(context)
-        if plan.done:
+    def _Update(self, context, discrete_state):
+        x = context.get_discrete_state(self._plan).get_value()
+        n, tick, count = int(x[14]), int(x[15]), int(x[16])
+        if tick >= n * self._tps + self._settle:              # done: start the next
             action = self._action.Eval(context)
             X = RigidTransform(self._X_WP.Eval(context))   # copy: Eval aliases the cache
             # Continue from the last goal while tracking it closely (no lag is
             # lost); restart from the measured pose once blocked (no windup).
-            lag = np.linalg.norm(plan.X_goal.translation() - X.translation())
-            if plan.count > 0 and lag < self._continue:
-                X = plan.X_goal
-            plan = Plan(X, self.goal(X, action), self.num_substeps(action), self._tps,
-                        self._settle, 0, plan.count + 1)
+            if count > 0 and np.linalg.norm(x[7:10] - X.translation()) < self._continue:
+                X = _vector_to_pose(x[7:14])
+            new = _plan_vector(X, self.goal(X, action), self.num_substeps(action), 0, count + 1)
         else:
-            plan = dataclasses.replace(plan, tick=plan.tick + 1)
-        state.get_mutable_abstract_state(self._plan).set_value(plan)
+            new = x.copy()
+            new[15] = tick + 1
+        discrete_state.set_value(self._plan, new)
 
     def Hold(self, context, X_WP: RigidTransform):
         """Reset: hold X_WP with a finished plan (step_count 0)."""
-        context.SetAbstractState(self._plan, hold_plan(RigidTransform(X_WP)))
+        context.SetDiscreteState(self._plan, _plan_vector(X_WP, X_WP, 0, self._settle, 0))
