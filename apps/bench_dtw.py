@@ -57,7 +57,6 @@ def main(argv=None) -> int:
         args = p.parse_args(argv)
     except SystemExit as e:
         return int(e.code) if isinstance(e.code, int) else 2
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     from classification.benchmark import available_peers, speed_benchmark
     from classification.demonstration import DemonstrationError, load_archive
 

@@ -22,6 +22,8 @@ is and linearly resample unequal-length input to the longest training length.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from sktime.classification.base import BaseClassifier
 
@@ -31,7 +33,7 @@ __all__ = ["DTWKNNClassifier", "SVMClassifier", "TSFClassifier", "MiniRocketClas
            "to_series_list", "fixed_length", "make_classifier", "METHODS"]
 
 _COMMON_TAGS = {
-    "X_inner_mtype": ["numpy3D", "df-list"],
+    "X_inner_mtype": ["df-list", "numpy3D"],
     "y_inner_mtype": "numpy1D",
     "capability:multivariate": True,
     "capability:unequal_length": True,
@@ -130,6 +132,15 @@ class DTWKNNClassifier(BaseClassifier):
     ----------
     n_neighbors_ : int, the k used.
     cv_accuracy_ : dict k -> leave-one-out accuracy (only with ``n_neighbors="cv"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classification.classifiers import DTWKNNClassifier
+    >>> X = np.random.default_rng(0).normal(size=(6, 2, 10))
+    >>> y = np.array(["a", "b"] * 3)
+    >>> DTWKNNClassifier(n_neighbors=1).fit(X, y).predict(X[:2]).tolist()
+    ['a', 'b']
     """
 
     _tags = dict(_COMMON_TAGS)
@@ -230,13 +241,26 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
     C_grid, gamma_grid, kernels : the grid searched by stratified ``cv``-fold
         cross-validation (folds limited by the smallest class; no search below 2).
     cv : int, default 5
+    calibrate : bool, default True
+        Class probabilities by Platt scaling on cross-validated decision values; False:
+        one-hot probabilities of the prediction.
     random_state : int or None
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classification.classifiers import SVMClassifier
+    >>> X = np.random.default_rng(0).normal(size=(8, 2, 12))
+    >>> y = np.array(["a", "b"] * 4)
+    >>> SVMClassifier(n_timepoints=10, C_grid=(1.0,), kernels=("linear",), cv=2, random_state=0).fit(X, y).predict(X).shape
+    (8,)
     """
 
-    _tags = dict(_COMMON_TAGS)
+    _tags = {**_COMMON_TAGS, "capability:random_state": True}
 
     def __init__(self, n_timepoints=40, C_grid=(0.1, 1.0, 10.0, 100.0), gamma_grid=("scale", 1e-3, 1e-4),
-                 kernels=("rbf", "linear"), cv=5, random_state=None):
+                 kernels=("rbf", "linear"), cv=5, calibrate=True, random_state=None):
+        self.calibrate = calibrate
         self.n_timepoints = n_timepoints
         self.C_grid = C_grid
         self.gamma_grid = gamma_grid
@@ -273,9 +297,10 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
             from sklearn.base import clone
             from sklearn.calibration import CalibratedClassifierCV
 
-            self.calibrated_ = CalibratedClassifierCV(clone(self.pipeline_), method="sigmoid", ensemble=False,
+            self.calibrated_ = None if not self.calibrate else CalibratedClassifierCV(clone(self.pipeline_), method="sigmoid", ensemble=False,
                                                       cv=StratifiedKFold(folds, shuffle=True, random_state=0))
-            self.calibrated_.fit(F, y)
+            if self.calibrated_ is not None:
+                self.calibrated_.fit(F, y)
         else:
             self.best_params_ = {}
             self.cv_accuracy_ = None
@@ -303,7 +328,7 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
     @classmethod
     def get_test_params(cls, parameter_set="default"):
         return [{"n_timepoints": 10, "C_grid": (1.0,), "gamma_grid": ("scale",), "kernels": ("rbf",), "cv": 2,
-                 "random_state": 0},
+                 "calibrate": False, "random_state": 0},
                 {"n_timepoints": None, "C_grid": (1.0, 10.0), "kernels": ("linear",), "cv": 3, "random_state": 1}]
 
 
@@ -338,9 +363,18 @@ class TSFClassifier(_FixedLengthMixin, BaseClassifier):
     Attributes
     ----------
     intervals_ : list of (starts, ends) per tree (``strategy="intervals"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classification.classifiers import TSFClassifier
+    >>> X = np.random.default_rng(0).normal(size=(8, 2, 12))
+    >>> y = np.array(["a", "b"] * 4)
+    >>> TSFClassifier(n_estimators=5, n_timepoints=None, random_state=0).fit(X, y).predict_proba(X).shape
+    (8, 2)
     """
 
-    _tags = dict(_COMMON_TAGS)
+    _tags = {**_COMMON_TAGS, "capability:random_state": True}
 
     def __init__(self, n_estimators=200, min_interval=3, strategy="intervals", n_timepoints=40, random_state=None):
         self.n_estimators = n_estimators
@@ -358,7 +392,9 @@ class TSFClassifier(_FixedLengthMixin, BaseClassifier):
 
             self.pipeline_ = ColumnConcatenator() * TimeSeriesForestClassifier(
                 n_estimators=self.n_estimators, min_interval=self.min_interval, random_state=self.random_state)
-            self.pipeline_.fit(X3, y)
+            with warnings.catch_warnings():  # the concatenator makes the series univariate
+                warnings.filterwarnings("ignore", message=".*cannot handle multivariate series.*")
+                self.pipeline_.fit(X3, y)
             return self
         if self.strategy != "intervals":
             raise ValueError("strategy must be 'intervals' or 'concatenate'")
@@ -383,7 +419,9 @@ class TSFClassifier(_FixedLengthMixin, BaseClassifier):
     def _predict_proba(self, X):
         X3 = self._apply_length(to_series_list(X))
         if self.strategy == "concatenate":
-            return self.pipeline_.predict_proba(X3)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message=".*cannot handle multivariate series.*")
+                return self.pipeline_.predict_proba(X3)
         out = np.zeros((X3.shape[0], len(self.classes_)))
         cls = list(self.classes_)
         for (s, e), tree in zip(self.intervals_, self.estimators_):
@@ -410,9 +448,18 @@ class MiniRocketClassifier(_FixedLengthMixin, BaseClassifier):
     n_timepoints : int or None, default None (series shorter than 9 frames are padded)
     alphas : ridge regularisation grid, chosen by efficient leave-one-out (RidgeClassifierCV)
     random_state : int or None
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classification.classifiers import MiniRocketClassifier
+    >>> X = np.random.default_rng(0).normal(size=(8, 2, 12))
+    >>> y = np.array(["a", "b"] * 4)
+    >>> MiniRocketClassifier(num_kernels=84, random_state=0).fit(X, y).predict(X).shape
+    (8,)
     """
 
-    _tags = dict(_COMMON_TAGS)
+    _tags = {**_COMMON_TAGS, "capability:random_state": True}
 
     def __init__(self, num_kernels=10000, n_timepoints=None, alphas=tuple(np.logspace(-3, 3, 10)), random_state=None):
         self.num_kernels = num_kernels

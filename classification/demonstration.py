@@ -247,7 +247,8 @@ def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEF
             f"{file or 'demonstration'}: {off.size} quaternion(s) not of unit norm (first at "
             f"{row_kind} {row_of(off[0])}, norm {norm[off[0]]:.4g}); normalised",
             DemonstrationWarning, stacklevel=2)
-    values[:, _QUAT_IDX] = q / norm[:, None]
+    fix = np.flatnonzero(np.abs(norm - 1.0) > 1e-9)  # leave unit quaternions bit-exact
+    values[np.ix_(fix, _QUAT_IDX)] = q[fix] / norm[fix, None]
     return Demonstration(t=t, values=values, label=label, source=None if file is None else str(file))
 
 

@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from .classifiers import make_classifier
-from .demonstration import CHANNELS, HAND_CHANNELS, OBJECT_CHANNELS, Dataset, to_sktime_panel
+from .demonstration import CHANNELS, HAND_CHANNELS, OBJECT_CHANNELS, TASKS, Dataset, to_sktime_panel
 from .dtw import kneighbors, vote
 
 FEWER_HAND = tuple(f"{n}_{a}" for n in ("wrist", "thumb_tip", "index_tip") for a in "xyz")
@@ -129,7 +129,8 @@ def evaluate(dataset: Dataset, *, n_splits=20, seed=0, methods=None, ks=tuple(ra
     """Run the evaluation; returns a JSON-ready dict. ``progress``: a tqdm-like factory or None."""
     series = dataset.series
     labels = np.asarray([str(v) for v in dataset.labels])
-    classes = sorted(set(labels.tolist()))
+    present = set(labels.tolist())
+    classes = [t for t in TASKS if t in present] + sorted(present - set(TASKS))  # the thesis's 0, 1, 2
     methods = list(EVAL_METHODS) if methods is None else list(methods)
     for m in methods:
         if m not in EVAL_METHODS:

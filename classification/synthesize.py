@@ -31,6 +31,8 @@ Human
   lateral bow of up to 4 cm on the long moves; the person's overall pace is log-normal
   (sigma 0.2) and each segment varies by a further +-25 %; pauses of 0.1-0.6 s occur
   between segments with probability 0.25; physiological tremor of 0.3 mm at 8-12 Hz.
+* The hand starts 6-18 cm above the table and lifts the object by 4-10 cm: with the wrist
+  up to 13 cm above the fingertips, that keeps the hand below a camera 40 cm up.
 * The object (a peg 5-7 cm long, 2.5-4 cm wide) is grasped at its top with thumb and
   index; while held, it hangs rigidly below the pinch point, turns with the hand's yaw and
   swings back by 0.1 rad per m/s of horizontal hand speed.
@@ -215,7 +217,7 @@ def _script_task(task, rng, size, pace):
     direction = rng.uniform(-np.pi, 0.0)
     dist0 = rng.uniform(0.15, 0.35)
     p_start = top0 + np.array([dist0 * np.cos(direction), dist0 * np.sin(direction), 0.0])
-    p_start[2] = rng.uniform(0.08, 0.25)
+    p_start[2] = rng.uniform(0.06, 0.18)  # the camera is only 0.40 m up
     pitch_reach = np.deg2rad(rng.uniform(20, 40))
     pitch_grasp = np.deg2rad(rng.uniform(45, 70))
     S = _Script(p_start, yaw_base + rng.normal(0, np.deg2rad(15)), pitch_reach, rng.uniform(0.2, 0.6))
@@ -242,7 +244,7 @@ def _script_task(task, rng, size, pace):
     S.move(dur(0.35), aperture=grip)
     S.move(0.0, attached=True)
     pause()
-    lift = rng.uniform(0.06, 0.15)
+    lift = rng.uniform(0.04, 0.10)
     S.move(dur(0.6), p=S.last[:3] + np.array([0, 0, lift]))
     obj = dict(h=h_obj, width=width, yaw0=yaw0, yaw_grasp=yaw_grasp, top0=top0, grip=grip)
 

@@ -1,0 +1,130 @@
+"""DTW kernels against a naive O(nm) reference; pruned k-NN against brute force."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from classification import dtw
+from classification.classifiers import DTWKNNClassifier
+from classification.demonstration import load_archive, to_sktime_panel
+
+
+def naive_dtw(a, b, r=None):
+    """Textbook dependent DTW: full (n+1) x (m+1) matrix, squared Euclidean local cost."""
+    n, m = len(a), len(b)
+    w = max(n, m) if r is None or r >= 1 else max(int(np.floor(r * max(n, m))), abs(n - m))
+    D = np.full((n + 1, m + 1), np.inf)
+    D[0, 0] = 0.0
+    for i in range(1, n + 1):
+        for j in range(1, m + 1):
+            if abs(i - j) > w:
+                continue
+            cost = float(np.sum((a[i - 1] - b[j - 1]) ** 2))
+            D[i, j] = cost + min(D[i - 1, j - 1], D[i - 1, j], D[i, j - 1])
+    return D[n, m]
+
+
+def _r(r):
+    return -1.0 if r is None else r
+
+
+series_pair = st.integers(1, 4).flatmap(lambda d: st.tuples(
+    arrays(np.float64, st.tuples(st.integers(1, 14), st.just(d)), elements=st.floats(-5, 5, width=32)),
+    arrays(np.float64, st.tuples(st.integers(1, 14), st.just(d)), elements=st.floats(-5, 5, width=32)),
+    st.one_of(st.none(), st.floats(0.0, 1.0)),
+))
+
+
+@given(series_pair)
+def test_dtw_equals_naive_reference_and_bounds_hold(p):
+    a, b, r = p
+    ref = naive_dtw(a, b, r)
+    got = dtw.dtw_sq(a, b, _r(r))
+    assert got == pytest.approx(ref, rel=1e-12, abs=1e-12)
+    # symmetric, exactly
+    assert dtw.dtw_sq(b, a, _r(r)) == got
+    # lower bounds never exceed the true distance
+    assert dtw.lb_kim(a, b) <= got
+    assert dtw.lb_keogh(a, b, _r(r)) <= got
+    assert dtw.lb_keogh(b, a, _r(r)) <= got
+
+
+@given(series_pair, st.floats(0.0, 2.0))
+def test_early_abandoning_is_exact_below_the_bound(p, frac):
+    a, b, r = p
+    full = dtw.dtw_sq(a, b, _r(r))
+    ub = full * frac
+    got = dtw.dtw_sq(a, b, _r(r), ub)
+    if full <= ub:
+        assert got == full
+    else:
+        assert got > ub
+
+
+def test_dtw_known_value():
+    a = np.array([[0.0], [1.0], [2.0]])
+    b = np.array([[0.0], [2.0]])
+    # best path (0,0) (1,0)|(1,1) (2,1): costs 0 + 1 + 0
+    assert dtw.dtw_sq(a, b) == 1.0
+    # a window of 0 is widened to |n - m| = 1, so the end stays reachable
+    assert dtw.dtw_sq(a, b, 0.0) == 1.0
+
+
+@pytest.mark.parametrize("k", [1, 3, 5])
+@pytest.mark.parametrize("window", [None, 0.1, 0.3])
+@pytest.mark.parametrize("d", [1, 3])
+def test_pruned_knn_equals_bruteforce(k, window, d, random_series):
+    rng = np.random.default_rng(k * 100 + d)
+    train = random_series(rng, 40, d, 3, 25)
+    train += [train[3].copy(), train[3].copy()]  # exact ties: the lower index must win
+    queries = random_series(rng, 15, d, 3, 25) + [train[3]]
+    i_p, d_p = dtw.kneighbors(queries, train, k, window)
+    i_b, d_b = dtw.kneighbors(queries, train, k, window, method="brute")
+    np.testing.assert_array_equal(i_p, i_b)
+    np.testing.assert_array_equal(d_p, d_b)
+    assert i_p[-1, 0] == 3 and d_p[-1, 0] == 0.0
+
+
+def test_leave_one_out_excludes_self(rng, random_series):
+    train = random_series(rng, 20, 2, 4, 10)
+    i_p, _ = dtw.kneighbors(train, train, 3, exclude=np.arange(20))
+    i_b, _ = dtw.kneighbors(train, train, 3, exclude=np.arange(20), method="brute")
+    np.testing.assert_array_equal(i_p, i_b)
+    assert not (i_p == np.arange(20)[:, None]).any()
+
+
+def test_pruning_actually_prunes():
+    Xtr, ytr, Xte, yte = load_archive("GunPoint")
+    _, _, stats = dtw.kneighbors(Xte[:30], Xtr, 1, return_stats=True)
+    assert stats["dtw_calls"] < stats["pairs"]
+
+
+def test_vote_tie_goes_to_nearest_class():
+    proba, pred = dtw.vote(np.array([["b", "a"]]), np.array([[1.0, 2.0]]), np.array(["a", "b"]))
+    np.testing.assert_array_equal(proba, [[0.5, 0.5]])
+    assert pred[0] == 1  # "b" is nearer
+    proba, pred = dtw.vote(np.array([["b", "a", "a"]]), np.array([[0.0, 4.0, 9.0]]), np.array(["a", "b"]),
+                           weights="distance")
+    np.testing.assert_array_equal(proba, [[0.0, 1.0]])  # an exact match takes all the weight
+
+
+@pytest.mark.parametrize("weights", ["uniform", "distance"])
+def test_classifier_equals_bruteforce_on_unequal_multivariate(weights, random_series):
+    rng = np.random.default_rng(7)
+    X = random_series(rng, 40, 3, 5, 30)
+    y = np.array(["p", "q", "r", "s"] * 10)
+    clf = DTWKNNClassifier(n_neighbors="cv", k_grid=(1, 3, 5), weights=weights, scale=True)
+    clf.fit(to_sktime_panel(X[:30]), y[:30])
+    Xq = to_sktime_panel(X[30:])
+    np.testing.assert_array_equal(clf.predict(Xq), clf.predict_bruteforce(Xq))
+    assert clf.n_neighbors_ in (1, 3, 5) and set(clf.cv_accuracy_) == {1, 3, 5}
+
+
+@pytest.mark.parametrize("name, published", [("GunPoint", 0.907), ("BasicMotions", 0.975), ("JapaneseVowels", 0.949)])
+def test_published_1nn_dtw_accuracy(name, published):
+    Xtr, ytr, Xte, yte = load_archive(name)
+    clf = DTWKNNClassifier(n_neighbors=1, window=None, scale=False).fit(to_sktime_panel(Xtr), ytr)
+    acc = float(np.mean(clf.predict(to_sktime_panel(Xte)) == yte))
+    assert round(acc, 3) == published
