@@ -18,7 +18,8 @@ def build_parser():
     p = argparse.ArgumentParser(prog="python -m apps.insert", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="nominal",
-                   help="nominal (residual 0) or spiral (scripted Archimedean search)")
+                   help="nominal (residual 0), spiral (scripted Archimedean search), or "
+                        "residual:PATH (a trained actor, run inside the Drake diagram)")
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i")
     p.add_argument("--preset", default="thesis", help="geometry: thesis (5 mm radial clearance) or tight (0.5 mm)")
@@ -27,6 +28,10 @@ def build_parser():
     p.add_argument("--hole-xy-error", type=float, default=0.0,
                    help="radius (m) of the disk from which the hole-estimate error is drawn")
     p.add_argument("--horizon", type=int, default=60, help="learning steps per episode")
+    p.add_argument("--mixer", choices=["constant", "region", "decayed"], default="region",
+                   help="lambda mixer mode (default region)")
+    p.add_argument("--lam", type=float, default=None,
+                   help="lambda in region III (region mode) or everywhere (constant mode)")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -34,9 +39,20 @@ def build_parser():
     return p
 
 
+def load_residual(name):
+    """The actor of ``residual:PATH``, or None for the scripted policies."""
+    if not name.startswith("residual:"):
+        return None
+    from models.residual_actor import PolicyFileError, load_actor
+    try:
+        return load_actor(name.split(":", 1)[1])
+    except PolicyFileError as e:
+        raise UsageError(str(e)) from None
+
+
 def make_policy(name, config):
     from diagrams.baselines import NominalPolicy, SpiralSearchPolicy
-    if name == "nominal":
+    if name == "nominal" or name.startswith("residual:"):
         return NominalPolicy()
     if name == "spiral":
         return SpiralSearchPolicy(lam=config.mixer.lam,
@@ -48,6 +64,9 @@ def make_task_config(args):
     from diagrams.peg_in_hole import TaskConfig
     from models.peg_hole import peg_hole_preset
     config = TaskConfig(hole_xy_error=args.hole_xy_error, horizon=args.horizon)
+    config.mixer.mode = args.mixer
+    if args.lam is not None:
+        config.mixer.lam = args.lam
     config.compliant.station.peg_hole = peg_hole_preset(
         args.preset, friction=0.3 if args.friction == "small" else 1.0)
     return config.validate()
@@ -58,11 +77,12 @@ def main_impl(argv=None):
     if args.episodes < 1:
         raise UsageError("--episodes must be >= 1")
     config = make_task_config(args)
+    actor = load_residual(args.policy)
     policy = make_policy(args.policy, config)
     from tqdm import tqdm
     from diagrams.episode import PegInHoleEpisode, run_episode
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
-    episode = PegInHoleEpisode(config, meshcat)
+    episode = PegInHoleEpisode(config, meshcat, residual_actor=actor)
     vis = episode.diagram.GetSubsystemByName("meshcat_visualizer") if meshcat else None
     if args.record:
         vis.StartRecording()

@@ -17,9 +17,10 @@ from diagrams.station import X_WH
 class PegInHoleEpisode:
     """Owns one task diagram and its simulator; ``reset(seed)`` then ``step``."""
 
-    def __init__(self, config: TaskConfig, meshcat=None):
+    def __init__(self, config: TaskConfig, meshcat=None, residual_actor=None):
         self.config = config.validate()
-        self.diagram = MakePegInHole(config, meshcat)
+        self.diagram = MakePegInHole(config, meshcat, residual_actor)
+        self.internal_policy = residual_actor is not None
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
         self._default = self.diagram.CreateDefaultContext()
@@ -72,9 +73,18 @@ class PegInHoleEpisode:
         return self.observation()
 
     def step(self, a_l):
-        """Run one learning step with residual ``a_l`` (6, in [-1, 1])."""
-        a_l = np.clip(np.asarray(a_l, float), -1, 1)
-        self.diagram.GetInputPort("a_l").FixValue(self.context, a_l)
+        """Run one learning step with residual ``a_l`` (6, in [-1, 1]); with an
+        internal residual policy, ``a_l`` must be None."""
+        if self.internal_policy:
+            if a_l is not None:
+                raise ValueError("this episode's diagram computes a_l itself")
+        else:
+            a_l = np.clip(np.asarray(a_l, float), -1, 1)
+            self.diagram.GetInputPort("a_l").FixValue(self.context, a_l)
+        # What the nominal policy, the residual and the mixer propose now; the
+        # plan takes them at the next tick.
+        proposed = dict(a_n=np.array(self._port("a_n")), lam=float(self._port("lambda")[0]),
+                        a_l=np.array(self._port("a_l")) if self.internal_policy else a_l)
         sub_ctx = self._substepper.GetMyContextFromRoot(self.context)
         count = self._substepper.plan(sub_ctx).count
         for _ in range(3):                                # the plan starts
@@ -84,7 +94,8 @@ class PegInHoleEpisode:
                 break
         else:
             raise RuntimeError("the sub-stepper did not start a plan")
-        self.diagram.GetInputPort("a_l").FixValue(self.context, np.zeros(6))
+        if not self.internal_policy:
+            self.diagram.GetInputPort("a_l").FixValue(self.context, np.zeros(6))
         t = self.context.get_time()
         self.simulator.AdvanceTo(t + (plan.total_ticks - plan.tick - 0.5) * self._dt)
         while not self._substepper.plan(sub_ctx).done:
@@ -92,6 +103,7 @@ class PegInHoleEpisode:
         self.steps += 1
         success = bool(self._port("success")[0])
         info = dict(success=success, slipped=bool(self._port("slipped")[0]),
+                    a_n=proposed["a_n"], a_l=proposed["a_l"], lam_step=proposed["lam"],
                     region=int(self._port("region")[0]), lam=float(self._port("lambda")[0]),
                     p_HP_true=self._observer.p_HP_true(self._observer.GetMyContextFromRoot(self.context)))
         truncated = (not success) and self.steps >= self.config.horizon
@@ -115,7 +127,7 @@ def run_episode(episode: PegInHoleEpisode, policy, seed: int, on_step=None) -> d
     ret, max_force, slips, reason = 0.0, 0.0, 0, "horizon"
     info = {}
     while True:
-        a_l = policy(obs)
+        a_l = None if episode.internal_policy else policy(obs)
         obs, r, terminated, truncated, info = episode.step(a_l)
         ret += r
         max_force = max(max_force, episode.max_contact_force())

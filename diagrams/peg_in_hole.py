@@ -63,8 +63,10 @@ class TaskConfig:
         return self
 
 
-def MakePegInHole(config: TaskConfig, meshcat=None):
-    """Input ``a_l`` (6, residual action in [-1, 1]). Outputs
+def MakePegInHole(config: TaskConfig, meshcat=None, residual_actor=None):
+    """Input ``a_l`` (6, residual action in [-1, 1]) unless ``residual_actor``
+    (a models.residual_actor.ResidualActor) is given: then a ResidualPolicy
+    system computes a_l from the observations inside the diagram. Outputs
     ``observations`` (10), ``reward``, ``success``, ``slipped``, ``lambda``,
     ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``, ``contact_results``,
     ``panda_state``, ``tau``. One learning step is one sub-stepper plan."""
@@ -98,7 +100,14 @@ def MakePegInHole(config: TaskConfig, meshcat=None):
     builder.Connect(nominal.GetOutputPort("a_n"), mixer.GetInputPort("a_n"))
     builder.Connect(nominal.GetOutputPort("region"), mixer.GetInputPort("region"))
     builder.Connect(mixer.GetOutputPort("a_t"), substepper.GetInputPort("action"))
-    builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
+    if residual_actor is None:
+        builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
+    else:
+        from systems.residual_policy import ResidualPolicy
+        residual = builder.AddNamedSystem("residual_policy", ResidualPolicy(residual_actor))
+        builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
+        builder.Connect(residual.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
+        builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
     for name in ("observations", "reward", "success", "slipped"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
     builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")

@@ -1,0 +1,262 @@
+"""Train the residual policy with stable-baselines3 TD3 on the peg-in-hole task.
+
+    python -m apps.train_residual --out runs/residual --steps 30000
+    python -m apps.train_residual --out runs/residual --resume          # continue
+    python -m apps.train_residual --out runs/smoke --test               # CI smoke run
+
+Writes under --out: progress.csv (per episode: timesteps, return, success,
+mean lambda, wall time), checkpoints/ (model + replay buffer every
+--checkpoint-every steps, and on Ctrl-C), policy.pt (the actor in the
+project's weight format) and card.json (config, seed, steps, wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import functools
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from apps.common import UsageError, run_main, write_json
+
+
+@dataclass
+class TrainConfig:
+    """TD3 and task settings (thesis defaults: batch 128, horizon 60, 40 hidden)."""
+    total_steps: int = 30000
+    n_envs: int = 2
+    seed: int = 0
+    batch_size: int = 128
+    hidden: list[int] = field(default_factory=lambda: [40])
+    critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
+    learning_rate: float = 1e-3
+    gamma: float = 0.95
+    tau: float = 0.005
+    buffer_size: int = 200000
+    learning_starts: int = 500
+    action_noise: float = 0.3
+    policy_delay: int = 2
+    target_policy_noise: float = 0.2
+    target_noise_clip: float = 0.5
+    checkpoint_every: int = 5000
+    # Task
+    preset: str = "thesis"
+    friction: float = 0.3
+    hole_xy_error: float = 0.008
+    horizon: int = 60
+    mixer_mode: str = "region"
+    mixer_lambda: float = 0.5
+
+
+def task_config(c: TrainConfig):
+    from diagrams.peg_in_hole import TaskConfig
+    from models.peg_hole import peg_hole_preset
+    task = TaskConfig(hole_xy_error=c.hole_xy_error, horizon=c.horizon)
+    task.compliant.station.peg_hole = peg_hole_preset(c.preset, friction=c.friction)
+    task.mixer.mode, task.mixer.lam = c.mixer_mode, c.mixer_lambda
+    return task.validate()
+
+
+def make_env(c: TrainConfig, rank: int):
+    import torch
+    torch.set_num_threads(1)
+    from stable_baselines3.common.monitor import Monitor
+    from diagrams.gym_env import PegInHoleEnv
+    env = Monitor(PegInHoleEnv(task_config(c)))
+    env.reset(seed=c.seed * 1000 + rank)      # seeds the env's generator
+    return env
+
+
+def _features_extractor():
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from models.residual_actor import ObservationNormalizer, OBSERVATION_SIZE
+
+    class NormalizedObservation(BaseFeaturesExtractor):
+        def __init__(self, observation_space):
+            super().__init__(observation_space, OBSERVATION_SIZE)
+            self.normalize = ObservationNormalizer()
+
+        def forward(self, x):
+            return self.normalize(x)
+    return NormalizedObservation
+
+
+def make_model(c: TrainConfig, env):
+    import torch
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.noise import NormalActionNoise
+    model = TD3("MlpPolicy", env, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
+                learning_starts=c.learning_starts, batch_size=c.batch_size, tau=c.tau,
+                gamma=c.gamma, train_freq=1, gradient_steps=1,
+                action_noise=NormalActionNoise(np.zeros(6), c.action_noise * np.ones(6)),
+                policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
+                target_noise_clip=c.target_noise_clip, seed=c.seed, device="cpu",
+                policy_kwargs=dict(net_arch=dict(pi=list(c.hidden), qf=list(c.critic_hidden)),
+                                   features_extractor_class=_features_extractor()))
+    with torch.no_grad():       # the residual starts at exactly zero (Silver et al.)
+        for actor in (model.actor, model.actor_target):
+            actor.mu[-2].weight.zero_()
+            actor.mu[-2].bias.zero_()
+    return model
+
+
+def export_actor(model, c: TrainConfig):
+    from models.residual_actor import ResidualActor
+    actor = ResidualActor(c.hidden)
+    actor.mu.load_state_dict(model.actor.mu.state_dict())
+    return actor.eval()
+
+
+class ProgressCallback:
+    """tqdm bar, per-episode CSV rows and periodic checkpoints."""
+
+    def __new__(cls, *args, **kwargs):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Callback(BaseCallback):
+            def __init__(self, out: Path, c: TrainConfig, start_wall: float):
+                super().__init__()
+                self.out, self.c, self.wall0 = out, c, start_wall
+                self.csv_path = out / "progress.csv"
+                self.lams = [[] for _ in range(c.n_envs)]
+
+            def _on_training_start(self):
+                from tqdm import tqdm
+                self.bar = tqdm(total=self.c.total_steps, initial=self.num_timesteps,
+                                unit="step", desc="TD3", file=sys.stderr)
+                new = not self.csv_path.exists()
+                self.csv_file = open(self.csv_path, "a", newline="")
+                self.writer = csv.writer(self.csv_file)
+                if new:
+                    self.writer.writerow(["timesteps", "episode_return", "episode_steps",
+                                          "success", "mean_lambda", "wall_s"])
+
+            def _on_step(self):
+                self.bar.update(self.training_env.num_envs)
+                for i, info in enumerate(self.locals["infos"]):
+                    self.lams[i].append(info.get("lam", np.nan))
+                    if "episode" in info:
+                        self.writer.writerow([self.num_timesteps, info["episode"]["r"],
+                                              info["episode"]["l"], int(info.get("success", False)),
+                                              float(np.nanmean(self.lams[i])),
+                                              time.perf_counter() - self.wall0])
+                        self.csv_file.flush()
+                        self.lams[i] = []
+                if self.num_timesteps % self.c.checkpoint_every < self.training_env.num_envs:
+                    save_checkpoint(self.model, self.out)
+                return True
+
+            def _on_training_end(self):
+                self.bar.close()
+                self.csv_file.close()
+
+        return _Callback(*args, **kwargs)
+
+
+def save_checkpoint(model, out: Path):
+    ck = out / "checkpoints"
+    ck.mkdir(parents=True, exist_ok=True)
+    model.save(ck / "model.zip")
+    model.save_replay_buffer(ck / "replay_buffer.pkl")
+    write_json(ck / "state.json", {"num_timesteps": int(model.num_timesteps)})
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="python -m apps.train_residual", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--config", help="YAML file with TrainConfig fields (pydrake.common.yaml)")
+    p.add_argument("--steps", type=int, help="total environment steps")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--envs", type=int, help="parallel environments (SubprocVecEnv when > 1)")
+    p.add_argument("--hole-xy-error", type=float)
+    p.add_argument("--mixer", choices=["constant", "region", "decayed"])
+    p.add_argument("--friction", choices=["small", "big"])
+    p.add_argument("--resume", action="store_true", help="continue from --out/checkpoints")
+    p.add_argument("--test", action="store_true", help="smoke run: 100 steps, 1 env, horizon 20")
+    return p
+
+
+def load_config(args) -> TrainConfig:
+    c = TrainConfig()
+    if args.config:
+        from pydrake.common.yaml import yaml_load_typed
+        if not Path(args.config).is_file():
+            raise UsageError(f"{args.config}: no such config file")
+        c = yaml_load_typed(schema=TrainConfig, filename=args.config, defaults=c)
+    if args.test:
+        c = dataclasses.replace(c, total_steps=100, n_envs=1, learning_starts=50,
+                                checkpoint_every=50, horizon=20, buffer_size=10000)
+    for name, value in (("total_steps", args.steps), ("seed", args.seed), ("n_envs", args.envs),
+                        ("hole_xy_error", args.hole_xy_error), ("mixer_mode", args.mixer)):
+        if value is not None:
+            c = dataclasses.replace(c, **{name: value})
+    if args.friction:
+        c = dataclasses.replace(c, friction=0.3 if args.friction == "small" else 1.0)
+    if c.total_steps < 1 or c.n_envs < 1:
+        raise UsageError("--steps and --envs must be >= 1")
+    task_config(c)    # validates
+    return c
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
+    out = Path(args.out)
+    if args.resume:
+        card = out / "train_config.json"
+        if not (out / "checkpoints" / "model.zip").is_file() or not card.is_file():
+            raise UsageError(f"{out}: no checkpoint to resume")
+        c = TrainConfig(**json.loads(card.read_text()))
+        if args.steps:
+            c = dataclasses.replace(c, total_steps=args.steps)
+    else:
+        c = load_config(args)
+        if (out / "checkpoints").exists():
+            raise UsageError(f"{out} already has a run; use --resume or another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "train_config.json", dataclasses.asdict(c))
+    from stable_baselines3 import TD3
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    fns = [functools.partial(make_env, c, i) for i in range(c.n_envs)]
+    env = SubprocVecEnv(fns, start_method="spawn") if c.n_envs > 1 else DummyVecEnv(fns)
+    env.seed(c.seed * 1000)
+    if args.resume:
+        model = TD3.load(out / "checkpoints" / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(out / "checkpoints" / "replay_buffer.pkl")
+    else:
+        model = make_model(c, env)
+    wall0 = time.perf_counter()
+    remaining = c.total_steps - model.num_timesteps
+    interrupted = False
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=ProgressCallback(out, c, wall0),
+                        reset_num_timesteps=not args.resume)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        save_checkpoint(model, out)
+        env.close()
+    from models.residual_actor import save_actor
+    save_actor(export_actor(model, c), out / "policy.pt")
+    write_json(out / "card.json", dict(
+        config=dataclasses.asdict(c), num_timesteps=int(model.num_timesteps),
+        wall_s_this_session=time.perf_counter() - wall0, interrupted=interrupted,
+        command=" ".join(["python -m apps.train_residual"] + list(argv if argv is not None else sys.argv[1:]))))
+    print(f"{model.num_timesteps} steps; policy written to {out / 'policy.pt'}")
+    return 130 if interrupted else 0
+
+
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

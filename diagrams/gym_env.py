@@ -1,0 +1,45 @@
+"""A gymnasium environment over the peg-in-hole task diagram.
+
+A thin ``gymnasium.Env`` around ``PegInHoleEpisode`` rather than
+``pydrake.gym.DrakeGymEnv``: our learning step is a variable span of simulated
+time (one sub-stepper plan), and DrakeGymEnv's fixed time step, its
+three-argument reset handler and its Initialize-before-reset order would all
+need working around.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from diagrams.episode import PegInHoleEpisode
+from diagrams.peg_in_hole import TaskConfig
+from models.residual_actor import ACTION_SIZE, OBSERVATION_SIZE
+
+
+class PegInHoleEnv(gym.Env):
+    """Observation (10): P_t (m), Q_t (w x y z), P_g (m) in the estimated hole
+    frame; action (6) in [-1, 1], scaled by the mixer to 10 mm / pi/50 rad.
+    Reward -||P_g|| (true frame), -2 after a slip; terminated on success,
+    truncated at the horizon. ``reset(seed=s)`` is deterministic in s."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: TaskConfig | None = None):
+        super().__init__()
+        self.config = config or TaskConfig()
+        self.episode = PegInHoleEpisode(self.config)
+        # Positions (m) and quaternion components all lie well within +-2.
+        self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        episode_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
+        obs = self.episode.reset(episode_seed)
+        return obs.astype(np.float32), {"episode_seed": episode_seed}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.episode.step(np.asarray(action, float))
+        info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}
+        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info

@@ -1,0 +1,103 @@
+"""The residual actor (an MLP with tanh output) and its weight-file format.
+
+The file is a ``torch.save`` of plain tensors and numbers only, loaded with
+``torch.load(..., weights_only=True)``: nothing is unpickled but data.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+FORMAT = "d2a-residual-actor"
+VERSION = 1
+OBSERVATION_SIZE = 10
+ACTION_SIZE = 6
+# Affine normalisation of the thesis's observation (P_t m, Q_t, P_g m):
+# x_n = (x - offset) * scale, so that typical values are of order one.
+OBS_OFFSET = np.array([0, 0, 0, 1, 0, 0, 0, 0, 0, 0], dtype=np.float32)
+OBS_SCALE = np.array([100, 100, 100, 100, 100, 100, 100, 100, 100, 10], dtype=np.float32)
+
+
+class PolicyFileError(ValueError):
+    """A weight file that is missing, corrupt, not ours, or does not match."""
+
+
+class ObservationNormalizer(nn.Module):
+    def __init__(self, history: int = 1):
+        super().__init__()
+        self.register_buffer("offset", torch.tensor(np.tile(OBS_OFFSET, history)))
+        self.register_buffer("scale", torch.tensor(np.tile(OBS_SCALE, history)))
+
+    def forward(self, x):
+        return (x - self.offset) * self.scale
+
+
+def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
+    layers, d = [], in_dim
+    for h in hidden:
+        layers += [nn.Linear(d, h), nn.ReLU()]
+        d = h
+    layers += [nn.Linear(d, out_dim), nn.Tanh()]
+    return nn.Sequential(*layers)
+
+
+class ResidualActor(nn.Module):
+    """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6."""
+
+    def __init__(self, hidden=(40,), history: int = 1):
+        super().__init__()
+        self.hidden, self.history = [int(h) for h in hidden], int(history)
+        self.normalize = ObservationNormalizer(self.history)
+        self.mu = make_mlp(OBSERVATION_SIZE * self.history, self.hidden, ACTION_SIZE)
+
+    def zero_last_layer(self):
+        """Silver et al.: the residual starts at exactly zero."""
+        last = self.mu[-2]
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)
+        return self
+
+    def forward(self, x):
+        return self.mu(self.normalize(x))
+
+    def act(self, observation) -> np.ndarray:
+        with torch.no_grad():
+            x = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(1, -1)
+            return self.forward(x).numpy()[0].astype(float)
+
+
+def save_actor(actor: ResidualActor, path, **card) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
+            "history": actor.history,
+            "state_dict": {k: v.detach().clone() for k, v in actor.mu.state_dict().items()}}
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(data, tmp)
+    tmp.replace(path)
+
+
+def load_actor(path) -> ResidualActor:
+    """Load our weight file; PolicyFileError with a plain message otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyFileError(f"{path}: no such policy file")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:      # corrupt, truncated, or not a torch file
+        raise PolicyFileError(f"{path}: not a readable policy file ({type(e).__name__})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise PolicyFileError(f"{path}: not a {FORMAT} file")
+    if data.get("version") != VERSION:
+        raise PolicyFileError(f"{path}: version {data.get('version')} is not {VERSION}")
+    actor = ResidualActor(data["hidden"], data.get("history", 1))
+    try:
+        actor.mu.load_state_dict(data["state_dict"])
+    except (RuntimeError, KeyError) as e:
+        raise PolicyFileError(f"{path}: weights do not match the actor ({e})") from None
+    actor.eval()
+    return actor

@@ -1,0 +1,100 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from diagrams.peg_in_hole import TaskConfig
+from models.residual_actor import (PolicyFileError, ResidualActor, load_actor,
+                                   save_actor)
+from systems.residual_policy import ResidualPolicy
+
+
+def test_env_passes_check_env_and_seeded_reset_is_deterministic():
+    from gymnasium.utils.env_checker import check_env
+    from diagrams.gym_env import PegInHoleEnv
+    env = PegInHoleEnv(TaskConfig(horizon=5, hole_xy_error=0.008))
+    check_env(env, skip_render_check=True)
+    a, _ = env.reset(seed=3)
+    b, _ = env.reset(seed=3)
+    c, _ = env.reset(seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_zero_initialised_actor_outputs_exactly_zero():
+    actor = ResidualActor([40]).zero_last_layer()
+    x = torch.randn(16, 10)
+    assert torch.count_nonzero(actor(x)) == 0
+
+
+def test_policy_system_matches_the_torch_actor():
+    torch.manual_seed(0)
+    actor = ResidualActor([40])
+    system = ResidualPolicy(actor)
+    ctx = system.CreateDefaultContext()
+    obs = np.array([0.001, -0.002, -0.004, 0.999, 0.01, 0.0, 0.02, 0.01, -0.02, 0.13])
+    system.GetInputPort("observations").FixValue(ctx, obs)
+    with torch.no_grad():
+        expected = actor(torch.tensor(obs, dtype=torch.float32)[None])[0].numpy()
+    np.testing.assert_allclose(system.GetOutputPort("a_l").Eval(ctx), expected, rtol=1e-6)
+
+
+def test_residual_plus_nominal_equals_nominal_with_a_zero_actor():
+    from diagrams.baselines import NominalPolicy
+    from diagrams.episode import PegInHoleEpisode
+    config = TaskConfig(hole_xy_error=0.008, horizon=6)
+    nominal = PegInHoleEpisode(config)
+    residual = PegInHoleEpisode(config, residual_actor=ResidualActor([40]).zero_last_layer())
+    obs_n, obs_r = [nominal.reset(11)], [residual.reset(11)]
+    for _ in range(6):
+        obs_n.append(nominal.step(NominalPolicy()(obs_n[-1]))[0])
+        obs_r.append(residual.step(None)[0])
+    np.testing.assert_array_equal(np.array(obs_n), np.array(obs_r))
+
+
+def test_weight_files_round_trip_and_bad_files_are_refused(tmp_path):
+    actor = ResidualActor([40])
+    save_actor(actor, tmp_path / "p.pt")
+    loaded = load_actor(tmp_path / "p.pt")
+    x = torch.randn(4, 10)
+    torch.testing.assert_close(loaded(x), actor(x))
+    (tmp_path / "corrupt.pt").write_bytes(b"\x00not a torch file")
+    for bad in ("missing.pt", "corrupt.pt"):
+        with pytest.raises(PolicyFileError, match=bad):
+            load_actor(tmp_path / bad)
+    torch.save({"format": "something-else"}, tmp_path / "other.pt")
+    with pytest.raises(PolicyFileError, match="not a d2a-residual-actor"):
+        load_actor(tmp_path / "other.pt")
+    data = torch.load(tmp_path / "p.pt", weights_only=True)
+    data["hidden"] = [7]
+    torch.save(data, tmp_path / "mismatch.pt")
+    with pytest.raises(PolicyFileError, match="do not match"):
+        load_actor(tmp_path / "mismatch.pt")
+
+
+def test_insert_refuses_a_corrupt_policy_with_exit_status_2(tmp_path, capsys):
+    from apps import insert
+    (tmp_path / "bad.pt").write_bytes(b"garbage")
+    out = tmp_path / "r.json"
+    assert insert.main(["--policy", f"residual:{tmp_path / 'bad.pt'}", "--episodes", "1",
+                        "--json", str(out)]) == 2
+    assert "not a readable policy file" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_training_smoke_run_checkpoints_resumes_and_loads(tmp_path):
+    from apps import insert, train_residual
+    run = tmp_path / "run"
+    assert train_residual.main(["--out", str(run), "--test"]) == 0
+    state = json.loads((run / "checkpoints" / "state.json").read_text())
+    assert state["num_timesteps"] == 100
+    assert (run / "checkpoints" / "replay_buffer.pkl").is_file()
+    assert train_residual.main(["--out", str(run), "--resume", "--steps", "140"]) == 0
+    state = json.loads((run / "checkpoints" / "state.json").read_text())
+    assert state["num_timesteps"] == 140
+    rows = (run / "progress.csv").read_text().splitlines()
+    assert rows[0].startswith("timesteps") and len(rows) >= 1 + 140 // 20
+    assert insert.main(["--policy", f"residual:{run / 'policy.pt'}", "--episodes", "1",
+                        "--horizon", "5", "--json", str(tmp_path / "e.json")]) == 0
+    assert json.loads((tmp_path / "e.json").read_text())["n_episodes"] == 1
