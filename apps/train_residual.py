@@ -53,6 +53,10 @@ class TrainConfig:
     horizon: int = 60
     mixer_mode: str = "region"
     mixer_lambda: float = 0.5
+    # Where episodes start: "table" (the task's box beside the block) or
+    # "above_hole" (just above plane Pi1 over the estimated hole, where the
+    # residual acts; an episode then spends no steps on the approach).
+    start: str = "table"
 
 
 def task_config(c: TrainConfig):
@@ -61,6 +65,11 @@ def task_config(c: TrainConfig):
     task = TaskConfig(hole_xy_error=c.hole_xy_error, horizon=c.horizon)
     task.compliant.station.peg_hole = peg_hole_preset(c.preset, friction=c.friction)
     task.mixer.mode, task.mixer.lam = c.mixer_mode, c.mixer_lambda
+    if c.start == "above_hole":
+        z = task.compliant.station.peg_hole.hole_depth + task.nominal.plane_height
+        task.initial_min, task.initial_max = [-0.01, -0.01, z + 0.005], [0.01, 0.01, z + 0.015]
+    elif c.start != "table":
+        raise ValueError(f"TrainConfig.start = {c.start!r}: choose table or above_hole")
     return task.validate()
 
 
@@ -179,6 +188,8 @@ def build_parser():
     p.add_argument("--hole-xy-error", type=float)
     p.add_argument("--mixer", choices=["constant", "region", "decayed"])
     p.add_argument("--friction", choices=["small", "big"])
+    p.add_argument("--start", choices=["table", "above_hole"], help="where episodes start")
+    p.add_argument("--horizon", type=int, help="learning steps per episode")
     p.add_argument("--resume", action="store_true", help="continue from --out/checkpoints")
     p.add_argument("--test", action="store_true", help="smoke run: 100 steps, 1 env, horizon 20")
     return p
@@ -195,7 +206,8 @@ def load_config(args) -> TrainConfig:
         c = dataclasses.replace(c, total_steps=100, n_envs=1, learning_starts=50,
                                 checkpoint_every=50, horizon=20, buffer_size=10000)
     for name, value in (("total_steps", args.steps), ("seed", args.seed), ("n_envs", args.envs),
-                        ("hole_xy_error", args.hole_xy_error), ("mixer_mode", args.mixer)):
+                        ("hole_xy_error", args.hole_xy_error), ("mixer_mode", args.mixer),
+                        ("start", args.start), ("horizon", args.horizon)):
         if value is not None:
             c = dataclasses.replace(c, **{name: value})
     if args.friction:
