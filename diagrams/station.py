@@ -74,10 +74,12 @@ def X_WH(peg_hole: PegHoleConfig) -> RigidTransform:
     return RigidTransform([x, y, peg_hole.block_height - peg_hole.hole_depth])
 
 
-def _props(friction, dissipation, compliant_modulus=None, hint=None):
+def _props(friction, dissipation, compliant_modulus=None, hint=None, point_stiffness=None):
     props = ProximityProperties()
-    AddContactMaterial(dissipation=dissipation,
+    AddContactMaterial(dissipation=dissipation, point_stiffness=point_stiffness,
                        friction=CoulombFriction(friction, friction), properties=props)
+    if point_stiffness is not None:
+        return props            # point contact only
     if compliant_modulus is None:
         AddRigidHydroelasticProperties(props)
     else:
@@ -95,9 +97,12 @@ def AddPegHoleScene(plant, peg_hole: PegHoleConfig):
     plant.RegisterVisualGeometry(world, X_WTable, Box(1.2, 1.2, 0.05), "table",
                                  np.array([0.55, 0.45, 0.35, 1.0]))
     X_WBk = RigidTransform([c.block_xy[0], c.block_xy[1], 0.0])
+    point = _props(c.friction, c.hunt_crossley_dissipation, point_stiffness=c.point_stiffness)
     for name, size, (R, p) in block_boxes(c):
         X = X_WBk @ RigidTransform(RotationMatrix(np.asarray(R)), np.asarray(p))
-        plant.RegisterCollisionGeometry(world, X, Box(*size), f"block_{name}", rigid)
+        is_wall = not name.startswith(("frame", "floor"))
+        props = point if (is_wall and c.wall_contact == "point") else rigid
+        plant.RegisterCollisionGeometry(world, X, Box(*size), f"block_{name}", props)
         plant.RegisterVisualGeometry(world, X, Box(*size), f"block_{name}",
                                      np.array([0.2, 0.4, 0.8, 1.0]))
     instance = plant.AddModelInstance("peg")
@@ -213,8 +218,13 @@ def panda_arm_joint_indices(plant, panda):
 
 def MeasureEffectiveRadialClearance(diagram, peg_hole: PegHoleConfig):
     """(min, max) over horizontal directions of the free lateral travel of the
-    peg in the hole, from the actual hydroelastic meshes (m)."""
+    peg in the hole, from the actual contact geometry: the peg's hydroelastic
+    mesh, or (point-contact walls) its exact collision cylinder (m)."""
     from models.peg_hole import effective_radial_clearance
+    if peg_hole.wall_contact == "point":
+        th = np.linspace(0, 2 * np.pi, 3600, endpoint=False)
+        r = collision_peg_radius(peg_hole)
+        return effective_radial_clearance(peg_hole, r * np.stack([np.cos(th), np.sin(th)], 1))
     plant = diagram.GetSubsystemByName("plant")
     inspector = diagram.GetSubsystemByName("scene_graph").model_inspector()
     peg = plant.GetBodyByName("peg")

@@ -46,6 +46,11 @@ class PegHoleConfig:
     hunt_crossley_dissipation: float = 20.0
     peg_resolution_hint: float = 0.005
     hole_facets: int = 64
+    # "hydroelastic" (rigid hydroelastic boxes) or "point": the hole's wall
+    # boxes use point contact against the exact peg cylinder (about 10x cheaper
+    # queries); the block's frame, the table and the floor stay hydroelastic.
+    wall_contact: str = "hydroelastic"
+    point_stiffness: float = 1e7
     block_xy: list[float] = field(default_factory=lambda: [0.55, 0.0])
 
     @property
@@ -78,6 +83,9 @@ class PegHoleConfig:
         need(int(self.hole_facets) == self.hole_facets and self.hole_facets >= 16,
              "hole_facets", "must be an integer >= 16")
         need(len(self.block_xy) == 2, "block_xy", "must be [x, y]")
+        need(self.wall_contact in ("hydroelastic", "point"), "wall_contact",
+             "must be hydroelastic or point")
+        need(self.point_stiffness > 0, "point_stiffness", "must be positive (N/m)")
         return self
 
 

@@ -46,8 +46,9 @@ def test_peg_mesh_has_the_predicted_number_of_sides(station):
 
 
 @pytest.mark.parametrize("preset", ["thesis", "tight"])
-def test_effective_clearance_is_within_a_tenth_of_a_millimetre(preset):
-    config = StationConfig(peg_hole=peg_hole_preset(preset))
+@pytest.mark.parametrize("wall_contact", ["hydroelastic", "point"])
+def test_effective_clearance_is_within_a_tenth_of_a_millimetre(preset, wall_contact):
+    config = StationConfig(peg_hole=peg_hole_preset(preset, wall_contact=wall_contact))
     lo, hi = MeasureEffectiveRadialClearance(MakePegInHoleStation(config), config.peg_hole)
     nominal = config.peg_hole.radial_clearance
     assert abs(lo - nominal) < 1e-4 and abs(hi - nominal) < 1e-4
@@ -90,8 +91,8 @@ def test_fingers_clear_the_block_at_full_insertion(station):
     assert lowest > depth_of_hole_top + 0.003, lowest
 
 
-def _drop(xy_offset, z_above_top=0.01, seconds=0.8):
-    c = peg_hole_preset("thesis")
+def _drop(xy_offset, z_above_top=0.01, seconds=0.8, wall_contact="hydroelastic"):
+    c = peg_hole_preset("thesis", wall_contact=wall_contact)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=0.001, discrete_contact_approximation="lagged",
@@ -109,13 +110,15 @@ def _drop(xy_offset, z_above_top=0.01, seconds=0.8):
     return c, X_HP
 
 
-def test_free_peg_dropped_above_the_hole_lands_at_the_bottom():
-    c, X_HP = _drop((0.0, 0.0))
+@pytest.mark.parametrize("wall_contact", ["hydroelastic", "point"])
+def test_free_peg_dropped_above_the_hole_lands_at_the_bottom(wall_contact):
+    c, X_HP = _drop((0.0, 0.0), wall_contact=wall_contact)
     np.testing.assert_allclose(X_HP.translation(), [0, 0, 0], atol=2e-3)
 
 
-def test_free_peg_dropped_off_centre_rests_on_the_top_surface():
-    c, X_HP = _drop((0.05, 0.05))
+@pytest.mark.parametrize("wall_contact", ["hydroelastic", "point"])
+def test_free_peg_dropped_off_centre_rests_on_the_top_surface(wall_contact):
+    c, X_HP = _drop((0.05, 0.05), wall_contact=wall_contact)
     assert X_HP.translation()[2] == pytest.approx(c.hole_depth, abs=2e-3)
     np.testing.assert_allclose(X_HP.translation()[:2], [0.05, 0.05], atol=3e-3)
 
@@ -134,3 +137,11 @@ def test_invalid_station_config_raises_before_building():
         MakePegInHoleStation(StationConfig(grasp="glue"))
     with pytest.raises(ValueError, match="hole_diameter"):
         MakePegInHoleStation(StationConfig(peg_hole=peg_hole_preset("thesis").__class__(hole_diameter=0.04)))
+
+
+def test_a_peg_pressed_against_the_wall_stops_at_the_clearance():
+    """Dropped 4 mm off-centre and tilted, the peg slides to the bottom and
+    rests against the wall: its axis stays within the effective clearance."""
+    c, X_HP = _drop((0.004, 0.0), seconds=1.0)
+    rho = np.hypot(*X_HP.translation()[:2])
+    assert rho <= c.radial_clearance + 1e-4
