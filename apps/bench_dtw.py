@@ -81,13 +81,15 @@ def main(argv=None) -> int:
             if r.get("predict_s") is None:
                 print(f"{label:>16s} {r['library']:>13s}  skipped: {r.get('skipped')}", flush=True)
             else:
-                print(f"{label:>16s} {r['library']:>13s}  predict {r['predict_s']:.4f} s  compile {r['compile_s']:.2f} s  "
+                print(f"{label:>16s} {r['library']:>13s}  predict {r['predict_s']:.4f} s (cpu {r['predict_cpu_s']:.4f} s)  "
+                      f"compile {r['compile_s']:.2f} s  "
                       f"accuracy {r['accuracy']:.3f}  agrees {r['agrees_with_reference']}", flush=True)
 
         rows = speed_benchmark(label, Xtr, ytr, Xte, yte, libraries=peers, repeats=args.repeats, progress=show)
         ours = rows[0]
         if "ratio_to_fastest_peer" in ours:
-            print(f"{label:>16s}  ours / fastest peer ({ours['fastest_peer']}) = {ours['ratio_to_fastest_peer']:.3f}"
+            print(f"{label:>16s}  ours / fastest peer ({ours['fastest_peer']}) = {ours['ratio_to_fastest_peer']:.3f} wall, "
+                  f"{ours['ratio_to_fastest_peer_cpu']:.3f} cpu ({ours['fastest_peer_cpu']})"
                   f"  (target <= 0.2: {'met' if ours['ratio_to_fastest_peer'] <= 0.2 else 'MISSED'})", flush=True)
         results += rows
     if args.json:

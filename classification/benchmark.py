@@ -6,7 +6,8 @@ own ``.ts`` reader) on their standard train/test split, or from ``.ts`` paths.
 Peers of the speed benchmark (the optional ``bench`` extra: aeon, tslearn, dtaidistance;
 sktime is a core dependency) each run 1-NN with DTW, full window, on the same data; each is
 warmed up first (numba compilation is timed separately as ``compile_s``), then its
-predict time is the best of ``repeats`` runs, single-threaded.
+predict time is the best of ``repeats`` runs, single-threaded: wall time ``predict_s`` and
+CPU time ``predict_cpu_s`` (steadier on a shared machine).
 """
 
 from __future__ import annotations
@@ -130,13 +131,19 @@ def _peer_runner(lib, Xtr, ytr):
     raise RuntimeError(f"unknown library {lib!r}")
 
 
-def _time_predict(fn, X, repeats):
+def _time_predict(fn, X, repeats, cpu=None):
+    """Best wall time of ``repeats`` runs; ``cpu`` (a dict) receives the best CPU time."""
     best = np.inf
+    best_cpu = np.inf
     out = None
     for _ in range(repeats):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         out = fn(X)
+        best_cpu = min(best_cpu, time.process_time() - c0)
         best = min(best, time.perf_counter() - t0)
+    if cpu is not None:
+        cpu["cpu"] = best_cpu
     return best, out
 
 
@@ -162,12 +169,20 @@ def speed_benchmark(name, Xtr, ytr, Xte, yte, libraries=None, repeats=3, progres
                 if lib == "ours":
                     clf = DTWKNNClassifier(n_neighbors=1, window=None, scale=False)
                     clf.fit(to_sktime_panel(Xtr), ytr)
-                    fn = lambda X, clf=clf: clf.predict(to_sktime_panel(X))  # noqa: E731
+                    # our native input: a list of (n_timepoints, n_channels) arrays
+                    fn = lambda X, clf=clf: clf.predict(list(X))  # noqa: E731
                 else:
                     fn = _peer_runner(lib, Xtr, ytr)
                 fn(Xte[:2])  # warm-up: compilation
                 row["compile_s"] = time.perf_counter() - t0
-                row["predict_s"], pred = _time_predict(fn, Xte, repeats)
+                cpu = {}
+                row["predict_s"], pred = _time_predict(fn, Xte, repeats, cpu)
+                row["predict_cpu_s"] = cpu["cpu"]
+                if lib == "ours":  # the same through sktime's input checks and conversion
+                    row["predict_sktime_api_s"], pred_api = _time_predict(
+                        lambda X: clf.predict(to_sktime_panel(X)), Xte, repeats)
+                    if not np.array_equal(np.asarray(pred_api), np.asarray(pred)):
+                        raise RuntimeError("sktime-API predictions differ from the native ones")
             pred = np.asarray(pred).astype(ytr.dtype)
             row["accuracy"] = float(np.mean(pred == yte))
             row["agrees_with_reference"] = bool(np.array_equal(pred, ref))
@@ -182,8 +197,12 @@ def speed_benchmark(name, Xtr, ytr, Xte, yte, libraries=None, repeats=3, progres
     peers = [r for r in results if r["library"] != "ours" and r.get("predict_s")]
     for r in peers:
         r["ratio_ours_over_this"] = ours["predict_s"] / r["predict_s"]
+        r["ratio_ours_over_this_cpu"] = ours["predict_cpu_s"] / r["predict_cpu_s"]
     if peers:
         fastest = min(peers, key=lambda r: r["predict_s"])
         ours["fastest_peer"] = fastest["library"]
         ours["ratio_to_fastest_peer"] = ours["predict_s"] / fastest["predict_s"]
+        fastest_cpu = min(peers, key=lambda r: r["predict_cpu_s"])
+        ours["fastest_peer_cpu"] = fastest_cpu["library"]
+        ours["ratio_to_fastest_peer_cpu"] = ours["predict_cpu_s"] / fastest_cpu["predict_cpu_s"]
     return results

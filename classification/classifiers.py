@@ -219,6 +219,25 @@ class DTWKNNClassifier(BaseClassifier):
         proba, _ = self._vote(X)
         return proba
 
+    @staticmethod
+    def _is_array_list(X):
+        return isinstance(X, list) and len(X) > 0 and all(isinstance(x, np.ndarray) and x.ndim == 2 for x in X)
+
+    def predict(self, X):
+        """sktime ``predict``; also takes a list of (n_timepoints, n_channels) numpy arrays
+        directly (unequal lengths allowed, no conversion to pandas)."""
+        if self._is_array_list(X):
+            self.check_is_fitted()
+            return self._predict(X)
+        return super().predict(X)
+
+    def predict_proba(self, X):
+        """sktime ``predict_proba``; also takes a list of (n_timepoints, n_channels) arrays."""
+        if self._is_array_list(X):
+            self.check_is_fitted()
+            return self._predict_proba(X)
+        return super().predict_proba(X)
+
     def predict_bruteforce(self, X):
         """Reference predictions from every DTW in full (for testing the pruning)."""
         self.check_is_fitted()

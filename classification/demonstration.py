@@ -271,7 +271,13 @@ def _atomic_write_text(path: Path, text: str):
 
 
 def parse_csv_text(text: str, *, file=None, label=None, max_gap=DEFAULT_MAX_GAP) -> Demonstration:
-    rows = list(csv.reader(io.StringIO(text)))
+    rows = []
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        for r in reader:
+            rows.append(r)
+    except csv.Error as e:
+        raise DemonstrationError(f"malformed CSV ({e})", file=file, row=reader.line_num, row_kind="line") from None
     if not rows:
         raise DemonstrationError("empty file", file=file)
     header = [h.strip() for h in rows[0]]

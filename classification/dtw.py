@@ -32,6 +32,8 @@ import numpy as np
 from numba import njit
 
 _SLACK = 1.0 + 1e-9
+_BANDS = 3  # LB_Enhanced bands at each end
+_SEEDS = 8  # equal-length candidates whose Euclidean distance is tried as the first bound
 
 
 @njit(cache=True, inline="always")
@@ -83,6 +85,7 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
         if start < 1:
             start = 1
         cur[start - 1] = inf
+        a0 = a[i - 1, 0]
         new_lo = -1
         rowmin = inf
         left = inf
@@ -95,10 +98,14 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
             best = dg if dg < up else up
             if left < best:
                 best = left
-            s = 0.0
-            for c in range(d):
-                e = a[i - 1, c] - b[j - 1, c]
-                s += e * e
+            if d == 1:
+                e = a0 - b[j - 1, 0]
+                s = e * e
+            else:
+                s = 0.0
+                for c in range(d):
+                    e = a[i - 1, c] - b[j - 1, c]
+                    s += e * e
             v = s + best
             cur[j] = v
             left = v
@@ -245,6 +252,51 @@ def lb_keogh(q, cand, r=-1.0):
 
 
 @njit(cache=True)
+def lb_enhanced(cand, q, w, V, terms, use_terms=True):
+    """LB_Enhanced (Tan et al. 2019) with V bands at each end and LB_Keogh in between.
+
+    Every warping path crosses each of the L-shaped bands {max(i, j) = l} and
+    {max(m-1-i, n-1-j) = l}, l < V, in that order, and visits every middle row; the bound
+    adds the cheapest cell of each band and the LB_Keogh terms (``terms``, already
+    computed for the candidate rows) of rows V..m-V-1 (``use_terms=False``: the bands
+    alone). Valid for any window; needs V <= min(m, n) // 2.
+    """
+    m = cand.shape[0]
+    n = q.shape[0]
+    s = 0.0
+    for l in range(V):
+        mn = np.inf
+        for t in range(l + 1):
+            if l - t <= w:
+                c1 = _cost(cand, l, q, t)
+                c2 = _cost(cand, t, q, l)
+                if c1 < mn:
+                    mn = c1
+                if c2 < mn:
+                    mn = c2
+        s += mn
+    if use_terms:
+        for j in range(V, m - V):
+            s += terms[j]
+    for l in range(V - 1, -1, -1):
+        mn = np.inf
+        i0 = m - 1 - l
+        j0 = n - 1 - l
+        for t in range(l + 1):
+            # (i0, n-1-t) and (m-1-t, j0)
+            if abs(i0 - (n - 1 - t)) <= w:
+                c1 = _cost(cand, i0, q, n - 1 - t)
+                if c1 < mn:
+                    mn = c1
+            if abs((m - 1 - t) - j0) <= w:
+                c2 = _cost(cand, m - 1 - t, q, j0)
+                if c2 < mn:
+                    mn = c2
+        s += mn
+    return s
+
+
+@njit(cache=True)
 def _insert(best_d, best_i, dist, idx):
     k = best_d.shape[0]
     if dist > best_d[k - 1] or (dist == best_d[k - 1] and idx > best_i[k - 1]):
@@ -283,7 +335,6 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
     prev = np.empty(maxn + 1)
     cur = np.empty(maxn + 1)
     lb = np.empty(nt)
-    key = np.empty(nt)
     best_d = np.empty(k)
     best_i = np.empty(k, dtype=np.int64)
     full = r < 0.0 or r >= 1.0
@@ -294,37 +345,54 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
         last_m = -1
         if full:  # one envelope (the query's extremes) serves every candidate
             envelope(q, maxm, n + maxm, lo, hi)
-        any_equal = False
+        # a cheap bound of every candidate (LB_Kim with the two next cells at each end:
+        # LB_Enhanced's bands with V=2), the visiting order, and, among candidates of the
+        # query's length, the one with the smallest Euclidean distance (an upper bound of
+        # its DTW): it is visited first, so that the bound is tight from the start
+        seed_c = -1
+        seed_e = np.inf
         for c in range(nt):
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
-            kim = lb_kim(cand, q)
-            lb[c] = kim
-            if m == n:
-                # Euclidean distance: an upper bound of DTW, a good visiting order
+            V0 = min(2, m // 2, n // 2)
+            lb[c] = lb_enhanced(cand, q, window_radius(n, m, r), V0, terms, False) if V0 >= 1 else lb_kim(cand, q)
+        order = np.argsort(lb, kind="mergesort")
+        # seed: among the first candidates in bound order that have the query's length,
+        # the one with the smallest Euclidean distance
+        cnt = 0
+        for p in range(nt):
+            c = order[p]
+            cand = train[t_off[c]:t_off[c + 1]]
+            m = cand.shape[0]
+            if m == n and c != exclude[qi]:
                 e = 0.0
                 for j in range(m):
                     e += _cost(cand, j, q, j)
-                key[c] = e
-                any_equal = True
-            else:
-                key[c] = kim
-        order = np.argsort(key, kind="mergesort")
+                if e < seed_e:
+                    seed_e = e
+                    seed_c = c
+                cnt += 1
+                if cnt >= _SEEDS:
+                    break
         for p in range(k):
             best_d[p] = np.inf
             best_i[p] = nt + 1
-        for p in range(nt):
-            c = order[p]
+        for p in range(-1, nt):
+            if p < 0:
+                if seed_c < 0:
+                    continue
+                c = seed_c
+            else:
+                c = order[p]
+                if c == seed_c:
+                    continue
             if c == exclude[qi]:
                 continue
             ub = best_d[k - 1]
             if lb[c] > ub * _SLACK:
-                stats[1] += 1
-                if not any_equal:
-                    # visiting in LB_Kim order: every later candidate is pruned too
-                    stats[1] += nt - p - 1
-                    break
-                continue
+                # visiting in bound order: every later candidate is pruned too
+                stats[1] += nt - p
+                break
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
             w = window_radius(n, m, r)
@@ -336,6 +404,10 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
             if keo > ub * _SLACK:
                 stats[1] += 1
                 continue
+            V = min(_BANDS, m // 2, n // 2)
+            if V >= 1 and lb_enhanced(cand, q, w, V, terms) > ub * _SLACK:
+                stats[1] += 1
+                continue
             # cb[i]: LB_Keogh of the rows still to come after DTW row i (1-based), i.e.
             # of the 0-based candidate frames i..m-1
             acc = 0.0
@@ -344,7 +416,10 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
                 acc += terms[j]
                 cb[j] = acc
             stats[0] += 1
-            dist = _dtw_core(cand, q, w, ub, cb, prev, cur)
+            bound = ub
+            if c == seed_c and seed_e < bound:
+                bound = seed_e  # DTW <= Euclidean distance, exactly in floating point
+            dist = _dtw_core(cand, q, w, bound, cb, prev, cur)
             if dist > ub:
                 stats[2] += 1
                 continue

@@ -128,3 +128,12 @@ def test_published_1nn_dtw_accuracy(name, published):
     clf = DTWKNNClassifier(n_neighbors=1, window=None, scale=False).fit(to_sktime_panel(Xtr), ytr)
     acc = float(np.mean(clf.predict(to_sktime_panel(Xte)) == yte))
     assert round(acc, 3) == published
+
+
+def test_array_list_fast_path_equals_sktime_path(random_series):
+    rng = np.random.default_rng(3)
+    X = random_series(rng, 20, 2, 4, 15)
+    y = np.array(["a", "b"] * 10)
+    clf = DTWKNNClassifier(n_neighbors=3).fit(to_sktime_panel(X[:14]), y[:14])
+    np.testing.assert_array_equal(clf.predict(X[14:]), clf.predict(to_sktime_panel(X[14:])))
+    np.testing.assert_array_equal(clf.predict_proba(X[14:]), clf.predict_proba(to_sktime_panel(X[14:])))
