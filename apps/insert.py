@@ -19,7 +19,8 @@ def build_parser():
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="nominal",
                    help="nominal (residual 0), spiral (scripted Archimedean search), or "
-                        "residual:PATH (a trained actor, run inside the Drake diagram)")
+                        "residual:PATH (a trained actor, run inside the Drake diagram); "
+                        "a comma-separated list runs each on the same seeds")
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i")
     p.add_argument("--preset", default="thesis", help="geometry: thesis (5 mm radial clearance) or tight (0.5 mm)")
@@ -32,6 +33,8 @@ def build_parser():
                    help="lambda mixer mode (default region)")
     p.add_argument("--lam", type=float, default=None,
                    help="lambda in region III (region mode) or everywhere (constant mode)")
+    p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
+                   help="contact model of the hole's walls (default: the PegHoleConfig default)")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -67,27 +70,25 @@ def make_task_config(args):
     config.mixer.mode = args.mixer
     if args.lam is not None:
         config.mixer.lam = args.lam
+    extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
     config.compliant.station.peg_hole = peg_hole_preset(
-        args.preset, friction=0.3 if args.friction == "small" else 1.0)
+        args.preset, friction=0.3 if args.friction == "small" else 1.0, **extra)
     return config.validate()
 
 
-def main_impl(argv=None):
-    args = build_parser().parse_args(argv)
-    if args.episodes < 1:
-        raise UsageError("--episodes must be >= 1")
+def run_policy(args, name, meshcat=None):
+    """Run args.episodes seeded episodes with one policy; return the summary."""
     config = make_task_config(args)
-    actor = load_residual(args.policy)
-    policy = make_policy(args.policy, config)
+    actor = load_residual(name)
+    policy = make_policy(name, config)
     from tqdm import tqdm
     from diagrams.episode import PegInHoleEpisode, run_episode
-    meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     episode = PegInHoleEpisode(config, meshcat, residual_actor=actor)
     vis = episode.diagram.GetSubsystemByName("meshcat_visualizer") if meshcat else None
     if args.record:
         vis.StartRecording()
     records = []
-    bar = tqdm(range(args.episodes), desc=f"{args.policy}", unit="ep", file=sys.stderr)
+    bar = tqdm(range(args.episodes), desc=name.split("/")[-1], unit="ep", file=sys.stderr)
     for i in bar:
         records.append(run_episode(episode, policy, args.seed + i))
         bar.set_postfix(success=f"{np.mean([r['success'] for r in records]):.2f}")
@@ -99,20 +100,40 @@ def main_impl(argv=None):
         print(f"replay written to {args.record}")
     sim = sum(r["sim_s"] for r in records)
     wall = sum(r["wall_s"] for r in records)
-    summary = dict(policy=args.policy, preset=args.preset, friction=args.friction,
-                   hole_xy_error=args.hole_xy_error, seed=args.seed, n_episodes=len(records),
-                   success_rate=float(np.mean([r["success"] for r in records])),
-                   mean_steps=float(np.mean([r["steps"] for r in records])),
-                   mean_steps_successful=float(np.mean([r["steps"] for r in records if r["success"]]))
-                   if any(r["success"] for r in records) else None,
-                   mean_sim_s=sim / len(records), mean_wall_s=wall / len(records), rtf=sim / wall,
-                   max_contact_force_n=float(max(r["max_contact_force_n"] for r in records)),
-                   slip_count=int(sum(r["slip_steps"] > 0 for r in records)), records=records)
-    print(f"{args.policy}: success {summary['success_rate']:.2%} over {len(records)} episodes, "
-          f"mean steps {summary['mean_steps']:.1f}, {summary['mean_wall_s']:.2f} s wall per episode, "
-          f"rtf {summary['rtf']:.2f}")
+    ok = [r for r in records if r["success"]]
+    return dict(policy=name, preset=args.preset, friction=args.friction,
+                wall_contact=config.compliant.station.peg_hole.wall_contact,
+                hole_xy_error=args.hole_xy_error, seed=args.seed, n_episodes=len(records),
+                success_rate=len(ok) / len(records),
+                mean_steps=float(np.mean([r["steps"] for r in records])),
+                mean_steps_successful=float(np.mean([r["steps"] for r in ok])) if ok else None,
+                mean_sim_s=sim / len(records), mean_wall_s=wall / len(records), rtf=sim / wall,
+                max_contact_force_n=float(max(r["max_contact_force_n"] for r in records)),
+                slip_count=int(sum(r["slip_steps"] > 0 for r in records)), records=records)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
+    if args.episodes < 1:
+        raise UsageError("--episodes must be >= 1")
+    names = [n for n in args.policy.split(",") if n]
+    make_task_config(args)                  # validate before anything runs
+    for name in names:                      # refuse bad policies before running any
+        load_residual(name)
+        make_policy(name, make_task_config(args))
+    if args.record and len(names) > 1:
+        raise UsageError("--record takes one policy")
+    meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
+    summaries = []
+    for name in names:
+        summary = run_policy(args, name, meshcat)
+        summaries.append(summary)
+        print(f"{name}: success {summary['success_rate']:.2%} over {summary['n_episodes']} "
+              f"episodes, mean steps {summary['mean_steps']:.1f}, {summary['mean_wall_s']:.2f} s "
+              f"wall per episode, rtf {summary['rtf']:.2f}")
     if args.json:
-        write_json(args.json, summary)
+        write_json(args.json, summaries[0] if len(summaries) == 1 else
+                   {"seed": args.seed, "n_episodes": args.episodes, "policies": summaries})
     if meshcat is not None and not args.record:
         serve_until_interrupted(meshcat)
     return 0

@@ -49,6 +49,7 @@ class TrainConfig:
     # Task
     preset: str = "thesis"
     friction: float = 0.3
+    wall_contact: str = "point"
     hole_xy_error: float = 0.008
     horizon: int = 60
     mixer_mode: str = "region"
@@ -63,7 +64,8 @@ def task_config(c: TrainConfig):
     from diagrams.peg_in_hole import TaskConfig
     from models.peg_hole import peg_hole_preset
     task = TaskConfig(hole_xy_error=c.hole_xy_error, horizon=c.horizon)
-    task.compliant.station.peg_hole = peg_hole_preset(c.preset, friction=c.friction)
+    task.compliant.station.peg_hole = peg_hole_preset(c.preset, friction=c.friction,
+                                                      wall_contact=c.wall_contact)
     task.mixer.mode, task.mixer.lam = c.mixer_mode, c.mixer_lambda
     if c.start == "above_hole":
         z = task.compliant.station.peg_hole.hole_depth + task.nominal.plane_height
@@ -234,6 +236,8 @@ def main_impl(argv=None):
             raise UsageError(f"{out} already has a run; use --resume or another --out")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "train_config.json", dataclasses.asdict(c))
+    import torch
+    torch.set_num_threads(1)     # measured: 2 threads made each TD3 update 10x slower here
     from stable_baselines3 import TD3
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
     fns = [functools.partial(make_env, c, i) for i in range(c.n_envs)]

@@ -46,10 +46,11 @@ class PegHoleConfig:
     hunt_crossley_dissipation: float = 20.0
     peg_resolution_hint: float = 0.005
     hole_facets: int = 64
-    # "hydroelastic" (rigid hydroelastic boxes) or "point": the hole's wall
-    # boxes use point contact against the exact peg cylinder (about 10x cheaper
-    # queries); the block's frame, the table and the floor stay hydroelastic.
-    wall_contact: str = "hydroelastic"
+    # "point" (default): the hole's wall boxes use point contact against the
+    # peg's collision cylinder (about 10x cheaper queries than hydroelastic
+    # boxes, measured); the block's frame (its top surface), the table and the
+    # floor stay rigid hydroelastic. "hydroelastic": every block box is.
+    wall_contact: str = "point"
     point_stiffness: float = 1e7
     block_xy: list[float] = field(default_factory=lambda: [0.55, 0.0])
 

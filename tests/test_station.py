@@ -28,9 +28,21 @@ def test_peg_and_block_are_hydroelastic(station):
              or inspector.GetName(g).startswith("block_")]
     assert len(block) > 60
     for g in block:
-        assert inspector.GetProximityProperties(g).HasGroup("hydroelastic")
-        # A rigid hydroelastic geometry carries a surface mesh, not a volume mesh.
-        assert type(inspector.maybe_get_hydroelastic_mesh(g)).__name__ == "TriangleSurfaceMesh"
+        name = inspector.GetName(g)
+        is_wall = not any(k in name for k in ("frame", "floor"))
+        hydro = inspector.GetProximityProperties(g).HasGroup("hydroelastic")
+        assert hydro == (not is_wall)          # default: point-contact walls
+        if hydro:   # rigid hydroelastic: a surface mesh, not a volume mesh
+            assert type(inspector.maybe_get_hydroelastic_mesh(g)).__name__ == "TriangleSurfaceMesh"
+
+
+def test_all_hydroelastic_block_option():
+    station = MakePegInHoleStation(StationConfig(peg_hole=peg_hole_preset("thesis", wall_contact="hydroelastic")))
+    plant = station.GetSubsystemByName("plant")
+    inspector = station.GetSubsystemByName("scene_graph").model_inspector()
+    block = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
+             if "block_" in inspector.GetName(g)]
+    assert block and all(inspector.GetProximityProperties(g).HasGroup("hydroelastic") for g in block)
 
 
 def test_peg_mesh_has_the_predicted_number_of_sides(station):

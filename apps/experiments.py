@@ -1,0 +1,156 @@
+"""The thesis's learning experiments.
+
+    python -m apps.experiments fig63 --seeds 10 --steps 20000 --out runs/fig63
+        Figure 6.3: success rate over training for big friction + constant
+        lambda, big + decayed, small + decayed, small + constant (mean +- std
+        over seeds). Trains one TD3 run per condition and seed with
+        apps.train_residual (resumable: finished runs are reused).
+    python -m apps.experiments fig64 --policy models/policies/residual.pt --out runs/fig64
+        Figure 6.4: a_n and a_l per learning step in one successful episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from apps.common import UsageError, run_main, write_json
+
+CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decayed"),
+              "small_decayed": ("small", "decayed"), "small_constant": ("small", "constant")}
+
+
+def success_curve(progress_csv: Path, bins: np.ndarray) -> np.ndarray:
+    """Success rate of the episodes ending in each bin of training steps."""
+    rows = list(csv.DictReader(open(progress_csv)))
+    t = np.array([int(r["timesteps"]) for r in rows])
+    s = np.array([int(r["success"]) for r in rows])
+    out = np.full(len(bins) - 1, np.nan)
+    for i, (a, b) in enumerate(zip(bins[:-1], bins[1:])):
+        m = (t > a) & (t <= b)
+        if m.any():
+            out[i] = s[m].mean()
+    return out
+
+
+def fig63(args):
+    from apps import train_residual
+    out = Path(args.out)
+    bins = np.linspace(0, args.steps, args.bins + 1)
+    curves = {}
+    for name, (friction, mixer) in CONDITIONS.items():
+        per_seed = []
+        for seed in range(args.seeds):
+            run = out / name / f"seed{seed}"
+            if not (run / "policy.pt").is_file():
+                extra = ["--resume"] if (run / "checkpoints" / "model.zip").is_file() else [
+                    "--seed", str(seed), "--friction", friction, "--mixer", mixer,
+                    "--start", args.start, "--horizon", str(args.horizon),
+                    "--hole-xy-error", str(args.hole_xy_error), "--envs", str(args.envs)]
+                code = train_residual.main(["--out", str(run), "--steps", str(args.steps)] + extra)
+                if code != 0:
+                    return code
+            per_seed.append(success_curve(run / "progress.csv", bins))
+        arr = np.array(per_seed)
+        curves[name] = dict(mean=np.nanmean(arr, 0).tolist(), std=np.nanstd(arr, 0).tolist(),
+                            per_seed=arr.tolist())
+    result = dict(bins=bins.tolist(), seeds=args.seeds, steps=args.steps, curves=curves)
+    write_json(out / "fig63.json", result)
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    x = 0.5 * (bins[:-1] + bins[1:])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, c in curves.items():
+        m, s = np.array(c["mean"]), np.array(c["std"])
+        ax.plot(x, m, label=name.replace("_", " friction, ") + " lambda")
+        ax.fill_between(x, m - s, m + s, alpha=0.2)
+    ax.set_xlabel("training steps")
+    ax.set_ylabel("success rate (training episodes)")
+    ax.set_ylim(0, 1)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig63.png", dpi=120)
+    print(f"wrote {out / 'fig63.json'} and {out / 'fig63.png'}")
+    return 0
+
+
+def fig64(args):
+    from apps.insert import load_residual
+    from diagrams.baselines import NominalPolicy
+    from diagrams.episode import PegInHoleEpisode, run_episode
+    from apps.train_residual import TrainConfig, task_config
+    actor = load_residual(f"residual:{args.policy}")
+    config = task_config(TrainConfig(hole_xy_error=args.hole_xy_error, horizon=60))
+    episode = PegInHoleEpisode(config, residual_actor=actor)
+    for seed in range(args.seed, args.seed + args.tries):
+        log = []
+        result = run_episode(episode, NominalPolicy(), seed, on_step=lambda e, o, a, info: log.append(
+            dict(step=e.steps, region=info["region"], lam=info["lam_step"],
+                 a_n=info["a_n"].tolist(), a_l=info["a_l"].tolist())))
+        if result["success"]:
+            break
+    else:
+        raise UsageError(f"no successful episode in {args.tries} tries")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "fig64.json", dict(seed=seed, steps=log, result=result))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    steps = [r["step"] for r in log]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, key, unit in ((axes[0], "a_n", "m"), (axes[1], "a_l", "normalised")):
+        v = np.array([r[key] for r in log])
+        for j, lab in enumerate(["x", "y", "z"]):
+            ax.plot(steps, v[:, j], label=f"{key} {lab}")
+        changes = [r["step"] for a, r in zip(log[:-1], log[1:]) if a["region"] != r["region"]]
+        for c in changes:
+            ax.axvline(c, color="grey", ls=":")
+        ax.set_xlabel("learning step")
+        ax.set_ylabel(f"{key} ({unit}, unclipped)")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig64.png", dpi=120)
+    print(f"episode seed {seed}: success in {result['steps']} steps; wrote {out / 'fig64.png'}")
+    return 0
+
+
+def main_impl(argv=None):
+    p = argparse.ArgumentParser(prog="python -m apps.experiments", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="which", required=True)
+    a = sub.add_parser("fig63", help="success rate over training, four conditions")
+    a.add_argument("--seeds", type=int, default=3)
+    a.add_argument("--steps", type=int, default=5000)
+    a.add_argument("--bins", type=int, default=10)
+    a.add_argument("--envs", type=int, default=2)
+    a.add_argument("--start", default="above_hole", choices=["table", "above_hole"])
+    a.add_argument("--horizon", type=int, default=36)
+    a.add_argument("--hole-xy-error", type=float, default=0.008)
+    a.add_argument("--out", default="runs/fig63")
+    b = sub.add_parser("fig64", help="a_n and a_l in one successful episode")
+    b.add_argument("--policy", required=True, help="weight file (models/policies/*.pt)")
+    b.add_argument("--hole-xy-error", type=float, default=0.008)
+    b.add_argument("--seed", type=int, default=5000)
+    b.add_argument("--tries", type=int, default=20)
+    b.add_argument("--out", default="runs/fig64")
+    args = p.parse_args(argv)
+    if args.which == "fig63":
+        if args.seeds < 1 or args.steps < 1 or args.bins < 1:
+            raise UsageError("--seeds, --steps and --bins must be >= 1")
+        return fig63(args)
+    return fig64(args)
+
+
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
