@@ -54,7 +54,6 @@ def main_impl(argv=None):
                    help="contact model of the hole's walls (see README)")
     p.add_argument("--json", metavar="PATH")
     args = p.parse_args(argv)
-    import pydrake
     from diagrams.compliant import CompliantConfig
     from diagrams.station import MakePegInHoleStation, MeasureEffectiveRadialClearance, StationConfig
     from models.peg_hole import peg_hole_preset

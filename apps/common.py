@@ -52,3 +52,17 @@ def run_main(fn, argv=None) -> int:
     except ValueError as e:          # invalid configuration values
         print(f"error: {e}", file=sys.stderr)
         return 2
+
+
+def save_figure(fig, path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"plot written to {path}")
+
+
+def save_replay(visualizer, meshcat, path) -> None:
+    """Stop the Meshcat recording and write it as a static HTML replay."""
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    Path(path).write_text(meshcat.StaticHtml())
+    print(f"replay written to {path}")

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from apps.common import UsageError, run_main, write_json
+from apps.common import UsageError, run_main, save_figure, write_json
 
 CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decayed"),
               "small_decayed": ("small", "decayed"), "small_constant": ("small", "constant")}
@@ -74,9 +73,7 @@ def fig63(args):
     ax.set_ylabel("success rate (training episodes)")
     ax.set_ylim(0, 1)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "fig63.png", dpi=120)
-    print(f"wrote {out / 'fig63.json'} and {out / 'fig63.png'}")
+    save_figure(fig, out / "fig63.png")
     return 0
 
 
@@ -115,8 +112,7 @@ def fig64(args):
         ax.set_xlabel("learning step")
         ax.set_ylabel(f"{key} ({unit}, unclipped)")
         ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "fig64.png", dpi=120)
+    save_figure(fig, out / "fig64.png")
     print(f"episode seed {seed}: success in {result['steps']} steps; wrote {out / 'fig64.png'}")
     return 0
 

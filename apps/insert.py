@@ -11,7 +11,8 @@ import sys
 
 import numpy as np
 
-from apps.common import UsageError, run_main, serve_until_interrupted, start_meshcat, write_json
+from apps.common import (UsageError, run_main, save_replay, serve_until_interrupted,
+                         start_meshcat, write_json)
 
 
 def build_parser():
@@ -93,11 +94,7 @@ def run_policy(args, name, meshcat=None):
         records.append(run_episode(episode, policy, args.seed + i))
         bar.set_postfix(success=f"{np.mean([r['success'] for r in records]):.2f}")
     if args.record:
-        vis.StopRecording()
-        vis.PublishRecording()
-        from pathlib import Path
-        Path(args.record).write_text(meshcat.StaticHtml())
-        print(f"replay written to {args.record}")
+        save_replay(vis, meshcat, args.record)
     sim = sum(r["sim_s"] for r in records)
     wall = sum(r["wall_s"] for r in records)
     ok = [r for r in records if r["success"]]

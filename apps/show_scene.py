@@ -7,11 +7,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from apps.common import run_main, serve_until_interrupted, start_meshcat
+from apps.common import run_main, save_replay, serve_until_interrupted, start_meshcat
 
 
 def scripted_motion(meshcat, seconds: float, preset: str = "thesis", record=None):
@@ -44,10 +43,7 @@ def scripted_motion(meshcat, seconds: float, preset: str = "thesis", record=None
                     not sub.plan(sub.GetMyContextFromRoot(ctx)).done:
                 sim.AdvanceTo(ctx.get_time() + 0.001)
     if record:
-        vis.StopRecording()
-        vis.PublishRecording()
-        Path(record).write_text(meshcat.StaticHtml())
-        print(f"replay written to {record}")
+        save_replay(vis, meshcat, record)
     return diagram.GetOutputPort("X_WP").Eval(ctx)
 
 

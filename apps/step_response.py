@@ -8,12 +8,11 @@ and torque rate.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 
 import numpy as np
 
-from apps.common import run_main, write_json
+from apps.common import run_main, save_figure, write_json
 
 
 def measure(kp: float, substeps_per_mm: float, *, step=0.001, duration=0.6, axis=0):
@@ -100,9 +99,7 @@ def main_impl(argv=None):
             ax.set_xlabel("t (ms)")
         np.atleast_1d(axes)[0].set_ylabel("peg displacement (mm)")
         np.atleast_1d(axes)[0].legend()
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=120)
-        print(f"plot written to {args.plot}")
+        save_figure(fig, args.plot)
     return 0
 
 

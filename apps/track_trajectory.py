@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from apps.common import UsageError, run_main, write_json
+from apps.common import UsageError, run_main, save_figure, write_json
 
 SAMPLE = Path(__file__).resolve().parents[1] / "models" / "trajectories" / "demo_sample.csv"
 
@@ -115,9 +115,7 @@ def main_impl(argv=None):
             ax.set_xlabel("x (mm)")
         np.atleast_1d(axes)[0].set_ylabel("z (mm)")
         np.atleast_1d(axes)[0].legend()
-        fig.tight_layout()
-        fig.savefig(args.plot, dpi=120)
-        print(f"plot written to {args.plot}")
+        save_figure(fig, args.plot)
     return 0
 
 

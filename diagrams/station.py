@@ -9,8 +9,8 @@ import numpy as np
 from pydrake.geometry import (AddCompliantHydroelasticProperties,
                               AddContactMaterial, AddRigidHydroelasticProperties,
                               Box, CollisionFilterDeclaration, Cylinder,
-                              GeometrySet, MeshcatVisualizer,
-                              MeshcatVisualizerParams, ProximityProperties, Rgba,
+                              MeshcatVisualizer,
+                              MeshcatVisualizerParams, ProximityProperties,
                               Role)
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams

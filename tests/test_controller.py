@@ -126,7 +126,6 @@ def test_free_space_energy_does_not_increase(plant):
     """Passivity: kinetic + virtual-spring energy of the closed loop (controller
     plant as the robot, gravity compensated) never grows with a fixed set-point."""
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.multibody.plant import MultibodyPlant
     from diagrams.station import MakeControllerPlant
     builder = DiagramBuilder()
     robot = builder.AddSystem(MakeControllerPlant(StationConfig()))

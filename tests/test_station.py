@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-from pydrake.geometry import Role
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
