@@ -41,7 +41,8 @@ class TrainConfig:
     tau: float = 0.005
     buffer_size: int = 200000
     learning_starts: int = 500
-    action_noise: float = 0.3
+    action_noise: float = 0.3              # Gaussian sigma of the translation dims
+    rotation_noise: float = 0.05           # of the rotation dims: tilts accumulate
     policy_delay: int = 2
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
@@ -106,7 +107,8 @@ def make_model(c: TrainConfig, env):
     model = TD3("MlpPolicy", env, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
                 learning_starts=c.learning_starts, batch_size=c.batch_size, tau=c.tau,
                 gamma=c.gamma, train_freq=1, gradient_steps=1,
-                action_noise=NormalActionNoise(np.zeros(6), c.action_noise * np.ones(6)),
+                action_noise=NormalActionNoise(np.zeros(6), np.array(
+                    [c.action_noise] * 3 + [c.rotation_noise] * 3)),
                 policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
                 target_noise_clip=c.target_noise_clip, seed=c.seed, device="cpu",
                 policy_kwargs=dict(net_arch=dict(pi=list(c.hidden), qf=list(c.critic_hidden)),
