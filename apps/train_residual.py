@@ -36,11 +36,11 @@ class TrainConfig:
     batch_size: int = 128
     hidden: list[int] = field(default_factory=lambda: [40])
     critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
-    learning_rate: float = 1e-3
+    learning_rate: float = 3e-4
     gamma: float = 0.95
     tau: float = 0.005
     buffer_size: int = 200000
-    learning_starts: int = 500
+    learning_starts: int = 2000
     action_noise: float = 0.3              # Gaussian sigma of the translation dims
     rotation_noise: float = 0.05           # of the rotation dims: tilts accumulate
     policy_delay: int = 2
