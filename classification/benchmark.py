@@ -25,7 +25,7 @@ from .dtw import kneighbors
 #: published accuracies on the standard split (UCR/UEA archive and the MiniRocket paper)
 PUBLISHED = {
     "GunPoint": {"dtw": 0.907, "tsf": 0.973, "minirocket": 0.992},
-    "OSULeaf": {"minirocket": 0.958},
+    "OSULeaf": {"dtw": 0.591, "minirocket": 0.958},  # UCR archive: 1-NN DTW full window error 0.409
 }
 #: measured by the issue's author with sktime, aeon, tslearn, dtaidistance (1-NN DTW) and
 #: sktime's TSF with a column concatenator, on the same splits

@@ -32,15 +32,18 @@ import numpy as np
 from numba import njit
 
 _SLACK = 1.0 + 1e-9
+_ONE = np.uint64(1)
 _BANDS = 3  # LB_Enhanced bands at each end
 _SEEDS = 8  # equal-length candidates whose Euclidean distance is tried as the first bound
 
 
 @njit(cache=True, inline="always")
 def _cost(a, i, b, j):
+    iu = np.uint64(i)  # indices are >= 0: unsigned spares numba's wraparound checks
+    ju = np.uint64(j)
     s = 0.0
     for c in range(a.shape[1]):
-        d = a[i, c] - b[j, c]
+        d = a[iu, c] - b[ju, c]
         s += d * d
     return s
 
@@ -56,11 +59,14 @@ def window_radius(n, m, r):
 
 
 @njit(cache=True)
-def _dtw_core(a, b, w, ub, cb, prev, cur):
+def _dtw_core(a, b, w, ub, cb, prev, cur, bT, cost):
     """DTW sum of squares of a (rows) and b (columns) with pruning against ``ub``.
 
     Returns the exact value when it is <= ub, and a value > ub (possibly inf) otherwise.
     ``cb[i]`` is a lower bound of the cost contributed by rows i..n-1 (cb[n] = 0).
+    ``bT`` is ``b`` transposed (C-contiguous (d, m)) and ``cost`` a work array of m + 1:
+    the local costs of a row are computed channel by channel over the columns (SIMD),
+    summed over the channels in the same order everywhere, so the values are identical.
     Cells above ``ub`` are pruned from both ends of each row (EAPrunedDTW): a cell whose
     true value is <= ub has an optimal path of cells <= ub, which are all computed, so its
     value is exact; every other value is at least its true value.
@@ -73,8 +79,11 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
     prev[0] = 0.0
     p_start = 0  # computed columns of the previous row: [p_start, p_end]
     p_end = 0
-    p_lo = 0  # first column of the previous row with a value <= ub
     for i in range(1, n + 1):
+        # first column of the previous row with a value <= ub (cells left of it are > ub)
+        p_lo = p_start
+        while p_lo <= p_end and prev[p_lo] > ub:
+            p_lo += 1
         jlo = i - w
         if jlo < 1:
             jlo = 1
@@ -85,38 +94,34 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
         if start < 1:
             start = 1
         cur[start - 1] = inf
-        a0 = a[i - 1, 0]
-        new_lo = -1
         rowmin = inf
         left = inf
-        # phase 1: columns that have both upper neighbours in the previous row
+        # phase 1: columns with both upper neighbours in the previous row
         stop1 = p_end if p_end < jhi else jhi
-        j = start
-        while j <= stop1:
-            dg = prev[j - 1]
+        # unsigned indices: numba then needs no negative-index wraparound, and LLVM
+        # vectorises these loops (2-4 times faster); all indices here are >= 0
+        us = np.uint64(start)
+        ue = np.uint64(stop1 + 1)
+        for j in range(us, ue):
+            cost[j] = 0.0
+        for c in range(d):
+            ac = a[i - 1, c]
+            row = bT[c]
+            for j in range(us, ue):
+                e = ac - row[j - _ONE]
+                cost[j] += e * e
+        for j in range(us, ue):
+            dg = prev[j - _ONE]
             up = prev[j]
             best = dg if dg < up else up
-            if left < best:
-                best = left
-            if d == 1:
-                e = a0 - b[j - 1, 0]
-                s = e * e
-            else:
-                s = 0.0
-                for c in range(d):
-                    e = a[i - 1, c] - b[j - 1, c]
-                    s += e * e
-            v = s + best
+            best = left if left < best else best
+            v = cost[j] + best
             cur[j] = v
             left = v
-            if v <= ub:
-                if new_lo < 0:
-                    new_lo = j
-                if v < rowmin:
-                    rowmin = v
-            j += 1
-        # phase 2: beyond the previous row, only the diagonal (once) and the left cell
-        last = j - 1
+            rowmin = v if v < rowmin else rowmin
+        # phase 2: beyond the previous row only the diagonal (once) and the left cell
+        last = stop1 if stop1 >= start else start - 1
+        j = last + 1
         while j <= jhi:
             best = left
             if j == p_end + 1:
@@ -127,25 +132,19 @@ def _dtw_core(a, b, w, ub, cb, prev, cur):
                 break
             s = 0.0
             for c in range(d):
-                e = a[i - 1, c] - b[j - 1, c]
+                e = a[i - 1, c] - bT[c, j - 1]
                 s += e * e
             v = s + best
             cur[j] = v
             left = v
             last = j
-            if v <= ub:
-                if new_lo < 0:
-                    new_lo = j
-                if v < rowmin:
-                    rowmin = v
+            if v < rowmin:
+                rowmin = v
             j += 1
-        if new_lo < 0:
-            return inf
-        if rowmin + cb[i] > ub_s:
+        if rowmin > ub or rowmin + cb[i] > ub_s:
             return inf
         p_start = start
         p_end = last
-        p_lo = new_lo
         tmp = prev
         prev = cur
         cur = tmp
@@ -166,7 +165,9 @@ def dtw_sq(a, b, r=-1.0, ub=np.inf):
     prev = np.empty(m + 1)
     cur = np.empty(m + 1)
     cb = np.zeros(n + 1)
-    return _dtw_core(a, b, w, ub, cb, prev, cur)
+    bT = np.ascontiguousarray(b.T)
+    cost = np.empty(m + 1)
+    return _dtw_core(a, b, w, ub, cb, prev, cur, bT, cost)
 
 
 @njit(cache=True)
@@ -219,23 +220,84 @@ def envelope(q, m, w, lo, hi):
 
 @njit(cache=True)
 def lb_keogh_terms(cand, lo, hi, terms):
-    """Per-frame LB_Keogh terms of candidate frames against an envelope; returns their sum."""
+    """Per-frame LB_Keogh terms of candidate frames against an envelope; returns their sum.
+
+    Channels in the outer loop, frames inner: the frames' sums are independent, so the
+    additions overlap instead of waiting on each other (same order per frame as a
+    frame-by-frame loop, so the same values)."""
     m = cand.shape[0]
     d = cand.shape[1]
+    for j in range(m):
+        terms[j] = 0.0
+    for c in range(d):
+        for j in range(m):
+            v = cand[j, c]
+            h = hi[j, c]
+            l = lo[j, c]
+            e = v - h if v > h else (l - v if v < l else 0.0)
+            terms[j] += e * e
     total = 0.0
     for j in range(m):
-        s = 0.0
-        for c in range(d):
-            v = cand[j, c]
-            if v > hi[j, c]:
-                e = v - hi[j, c]
-                s += e * e
-            elif v < lo[j, c]:
-                e = lo[j, c] - v
-                s += e * e
-        terms[j] = s
-        total += s
+        total += terms[j]
     return total
+
+
+@njit(cache=True)
+def lb_kim2(cand, q, w):
+    """LB_Enhanced's bands with V=2 (LB_Kim plus the cheapest of the next three cells at
+    each end), the 8 cell costs computed in one pass over the channels. Needs m, n >= 4."""
+    m = cand.shape[0]
+    n = q.shape[0]
+    d = cand.shape[1]
+    s00 = 0.0
+    s10 = 0.0
+    s01 = 0.0
+    s11 = 0.0
+    e00 = 0.0
+    e10 = 0.0
+    e01 = 0.0
+    e11 = 0.0
+    mu = np.uint64(m)
+    nu = np.uint64(n)
+    one = np.uint64(1)
+    two = np.uint64(2)
+    for c in range(d):
+        a0 = cand[0, c]
+        a1 = cand[1, c]
+        b0 = q[0, c]
+        b1 = q[1, c]
+        aL = cand[mu - one, c]
+        aK = cand[mu - two, c]
+        bL = q[nu - one, c]
+        bK = q[nu - two, c]
+        t = a0 - b0
+        s00 += t * t
+        t = a1 - b0
+        s10 += t * t
+        t = a0 - b1
+        s01 += t * t
+        t = a1 - b1
+        s11 += t * t
+        t = aL - bL
+        e00 += t * t
+        t = aK - bL
+        e10 += t * t
+        t = aL - bK
+        e01 += t * t
+        t = aK - bK
+        e11 += t * t
+    b1min = s11
+    if w >= 1:
+        if s10 < b1min:
+            b1min = s10
+        if s01 < b1min:
+            b1min = s01
+    e1min = e11
+    if abs((m - 2) - (n - 1)) <= w and e10 < e1min:
+        e1min = e10
+    if abs((m - 1) - (n - 2)) <= w and e01 < e1min:
+        e1min = e01
+    return ((s00 + b1min) + e1min) + e00
 
 
 @njit(cache=True)
@@ -334,6 +396,7 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
     cb = np.zeros(maxm + 1)
     prev = np.empty(maxn + 1)
     cur = np.empty(maxn + 1)
+    cost = np.empty(maxn + 1)
     lb = np.empty(nt)
     best_d = np.empty(k)
     best_i = np.empty(k, dtype=np.int64)
@@ -341,6 +404,7 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
     for qi in range(nq):
         q = queries[q_off[qi]:q_off[qi + 1]]
         n = q.shape[0]
+        qT = np.ascontiguousarray(q.T)
         last_w = -1
         last_m = -1
         if full:  # one envelope (the query's extremes) serves every candidate
@@ -354,8 +418,10 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
         for c in range(nt):
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
-            V0 = min(2, m // 2, n // 2)
-            lb[c] = lb_enhanced(cand, q, window_radius(n, m, r), V0, terms, False) if V0 >= 1 else lb_kim(cand, q)
+            if m >= 4 and n >= 4:
+                lb[c] = lb_kim2(cand, q, window_radius(n, m, r))
+            else:
+                lb[c] = lb_kim(cand, q)
         order = np.argsort(lb, kind="mergesort")
         # seed: among the first candidates in bound order that have the query's length,
         # the one with the smallest Euclidean distance
@@ -419,7 +485,7 @@ def knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats)
             bound = ub
             if c == seed_c and seed_e < bound:
                 bound = seed_e  # DTW <= Euclidean distance, exactly in floating point
-            dist = _dtw_core(cand, q, w, bound, cb, prev, cur)
+            dist = _dtw_core(cand, q, w, bound, cb, prev, cur, qT, cost)
             if dist > ub:
                 stats[2] += 1
                 continue

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -37,6 +37,7 @@ series_pair = st.integers(1, 4).flatmap(lambda d: st.tuples(
 ))
 
 
+@settings(max_examples=300)
 @given(series_pair)
 def test_dtw_equals_naive_reference_and_bounds_hold(p):
     a, b, r = p
@@ -49,6 +50,19 @@ def test_dtw_equals_naive_reference_and_bounds_hold(p):
     assert dtw.lb_kim(a, b) <= got
     assert dtw.lb_keogh(a, b, _r(r)) <= got
     assert dtw.lb_keogh(b, a, _r(r)) <= got
+    # LB_Enhanced (bands + LB_Keogh of the middle rows) and its V=2 bands-only form
+    n, m = len(b), len(a)  # a: candidate (rows), b: query (columns)
+    w = dtw.window_radius(n, m, _r(r))
+    lo = np.empty((m, a.shape[1]))
+    hi = np.empty((m, a.shape[1]))
+    dtw.envelope(b, m, w, lo, hi)
+    terms = np.empty(m)
+    dtw.lb_keogh_terms(a, lo, hi, terms)
+    for V in range(1, min(m // 2, n // 2) + 1):
+        assert dtw.lb_enhanced(a, b, w, V, terms) <= got
+        assert dtw.lb_enhanced(a, b, w, V, terms, False) <= got
+    if m >= 4 and n >= 4:
+        assert dtw.lb_kim2(a, b, w) <= got
 
 
 @given(series_pair, st.floats(0.0, 2.0))
