@@ -47,6 +47,9 @@ class TrainConfig:
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
     checkpoint_every: int = 5000
+    # Reward shaping: minus this times the mean square residual action. Without
+    # it TD3 drove the actor to a constant saturated residual within 3000 steps.
+    action_penalty: float = 0.1
     # Task
     preset: str = "thesis"
     friction: float = 0.3
@@ -81,7 +84,7 @@ def make_env(c: TrainConfig, rank: int):
     torch.set_num_threads(1)
     from stable_baselines3.common.monitor import Monitor
     from diagrams.gym_env import PegInHoleEnv
-    env = Monitor(PegInHoleEnv(task_config(c)))
+    env = Monitor(PegInHoleEnv(task_config(c), action_penalty=c.action_penalty))
     env.reset(seed=c.seed * 1000 + rank)      # seeds the env's generator
     return env
 

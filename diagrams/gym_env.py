@@ -20,14 +20,18 @@ from models.residual_actor import ACTION_SIZE, OBSERVATION_SIZE
 class PegInHoleEnv(gym.Env):
     """Observation (10): P_t (m), Q_t (w x y z), P_g (m) in the estimated hole
     frame; action (6) in [-1, 1], scaled by the mixer to 10 mm / pi/50 rad.
-    Reward -||P_g|| (true frame), -2 after a slip; terminated on success,
-    truncated at the horizon. ``reset(seed=s)`` is deterministic in s."""
+    Reward -||P_g|| (true frame), -2 after a slip, minus ``action_penalty``
+    times the mean square residual (0 by default: the thesis's reward);
+    terminated on success, truncated at the horizon. ``reset(seed=s)`` is deterministic in s."""
 
     metadata = {"render_modes": []}
 
-    def __init__(self, config: TaskConfig | None = None):
+    def __init__(self, config: TaskConfig | None = None, action_penalty: float = 0.0):
         super().__init__()
+        if action_penalty < 0:
+            raise ValueError("action_penalty must be >= 0")
         self.config = config or TaskConfig()
+        self.action_penalty = float(action_penalty)
         self.episode = PegInHoleEpisode(self.config)
         # Positions (m) and quaternion components all lie well within +-2.
         self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
@@ -40,6 +44,9 @@ class PegInHoleEnv(gym.Env):
         return obs.astype(np.float32), {"episode_seed": episode_seed}
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self.episode.step(np.asarray(action, float))
+        a = np.clip(np.asarray(action, float), -1.0, 1.0)
+        obs, reward, terminated, truncated, info = self.episode.step(a)
+        # Optional shaping: a residual costs what it moves (mean square, [-1, 1]).
+        reward -= self.action_penalty * float(np.mean(a**2))
         info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}
         return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info
