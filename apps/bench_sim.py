@@ -50,15 +50,15 @@ def main_impl(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per scenario")
     p.add_argument("--preset", default="thesis")
-    p.add_argument("--wall-contact", default="hydroelastic", choices=["hydroelastic", "point"],
-                   help="contact model of the hole's walls (see README)")
+    p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
+                   help="contact model of the hole's walls (default: point, see README)")
     p.add_argument("--json", metavar="PATH")
     args = p.parse_args(argv)
     from diagrams.compliant import CompliantConfig
     from diagrams.station import MakePegInHoleStation, MeasureEffectiveRadialClearance, StationConfig
     from models.peg_hole import peg_hole_preset
-    config = CompliantConfig(station=StationConfig(
-        peg_hole=peg_hole_preset(args.preset, wall_contact=args.wall_contact)))
+    extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
+    config = CompliantConfig(station=StationConfig(peg_hole=peg_hole_preset(args.preset, **extra)))
     c = config.station.peg_hole
     zero = lambda k: np.zeros(6)
     sway = lambda k: np.array([0.01 if (k // 3) % 2 == 0 else -0.01, 0, 0, 0, 0, 0])
@@ -73,7 +73,7 @@ def main_impl(argv=None):
     from importlib.metadata import version
     out = dict(drake_version=version("drake"),
                time_step_s=config.station.time_step, preset=args.preset,
-               wall_contact=args.wall_contact,
+               wall_contact=config.station.peg_hole.wall_contact,
                nominal_radial_clearance_m=c.radial_clearance,
                effective_radial_clearance_m=lo, effective_radial_clearance_max_m=hi)
     for name, r in cases.items():
