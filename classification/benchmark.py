@@ -39,7 +39,10 @@ ARCHIVE_METHODS = ("dtw", "svm", "tsf", "tsf-concat", "minirocket")
 
 
 def archive_benchmark(names, methods=ARCHIVE_METHODS, seed=0, progress=None):
-    """Accuracy, fit and predict seconds of each method on each data set's standard split."""
+    """Accuracy, fit and predict seconds of each method on each data set's standard split.
+
+    ``fit_s`` includes any compilation at first use; ``predict_s`` is timed after a warm-up
+    prediction of two test series (``warmup_s``)."""
     results = []
     jobs = [(n, m) for n in names for m in methods]
     bar = progress(total=len(jobs), desc="benchmark") if progress else None
@@ -54,6 +57,8 @@ def archive_benchmark(names, methods=ARCHIVE_METHODS, seed=0, progress=None):
             warnings.simplefilter("ignore")
             clf.fit(to_sktime_panel(Xtr), ytr)
             t1 = time.perf_counter()
+            clf.predict(to_sktime_panel(Xte[:2]))  # warm-up: numba compilation is not predict time
+            t1b = time.perf_counter()
             pred = clf.predict(to_sktime_panel(Xte))
         t2 = time.perf_counter()
         label = str(name).rsplit("/", 1)[-1].replace("_TRAIN.ts", "")
@@ -62,7 +67,7 @@ def archive_benchmark(names, methods=ARCHIVE_METHODS, seed=0, progress=None):
             "k": int(clf.n_neighbors_) if method == "dtw" else None,
             "window": None if method != "dtw" else clf.window,
             "accuracy": float(np.mean(pred == yte)),
-            "fit_s": t1 - t0, "predict_s": t2 - t1,
+            "fit_s": t1 - t0, "predict_s": t2 - t1b, "warmup_s": t1b - t1,
             "published": PUBLISHED.get(label, {}).get(method),
             "issue_measured": ISSUE_MEASURED.get(label, {}).get(method),
         })

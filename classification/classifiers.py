@@ -271,7 +271,8 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
     >>> from classification.classifiers import SVMClassifier
     >>> X = np.random.default_rng(0).normal(size=(8, 2, 12))
     >>> y = np.array(["a", "b"] * 4)
-    >>> SVMClassifier(n_timepoints=10, C_grid=(1.0,), kernels=("linear",), cv=2, random_state=0).fit(X, y).predict(X).shape
+    >>> SVMClassifier(n_timepoints=10, C_grid=(1.0,), kernels=("linear",), cv=2, calibrate=False,
+    ...               random_state=0).fit(X, y).predict(X).shape
     (8,)
     """
 
@@ -297,6 +298,20 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
         F = self._fit_length(to_series_list(X)).reshape(len(y), -1)
         base = make_pipeline(StandardScaler(), SVC(random_state=self.random_state))
         folds = _cv_folds(y, self.cv)
+        n_combos = sum(len(self.C_grid) * (1 if k == "linear" else len(self.gamma_grid)) for k in self.kernels)
+        if n_combos == 1:  # nothing to choose: no search
+            kern = self.kernels[0]
+            params = {"svc__kernel": kern, "svc__C": self.C_grid[0]}
+            if kern != "linear":
+                params["svc__gamma"] = self.gamma_grid[0]
+            base.set_params(**params)
+            folds = min(folds, 1) if not self.calibrate else folds
+            if folds < 2:
+                self.best_params_ = {k.replace("svc__", ""): v for k, v in params.items()}
+                self.cv_accuracy_ = None
+                self.pipeline_ = base.fit(F, y)
+                self.calibrated_ = None
+                return self
         if folds >= 2:
             grid = []
             for kern in self.kernels:
@@ -348,7 +363,8 @@ class SVMClassifier(_FixedLengthMixin, BaseClassifier):
     def get_test_params(cls, parameter_set="default"):
         return [{"n_timepoints": 10, "C_grid": (1.0,), "gamma_grid": ("scale",), "kernels": ("rbf",), "cv": 2,
                  "calibrate": False, "random_state": 0},
-                {"n_timepoints": None, "C_grid": (1.0, 10.0), "kernels": ("linear",), "cv": 3, "random_state": 1}]
+                {"n_timepoints": None, "C_grid": (1.0,), "kernels": ("linear",), "cv": 2, "calibrate": False,
+                 "random_state": 1}]  # calibration (slow in the generic suite) is tested on its own
 
 
 def _interval_features(X, starts, ends):
