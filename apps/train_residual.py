@@ -50,6 +50,10 @@ class TrainConfig:
     # Reward shaping: minus this times the mean square residual action. Without
     # it TD3 drove the actor to a constant saturated residual within 3000 steps.
     action_penalty: float = 0.1
+    # The nominal policy never rotates and the hole is vertical: a learned
+    # rotation residual only tilted and jammed the peg in our runs, so by
+    # default the residual acts on the translation (3-D action).
+    residual_rotation: bool = False
     # Task
     preset: str = "thesis"
     friction: float = 0.3
@@ -84,7 +88,8 @@ def make_env(c: TrainConfig, rank: int):
     torch.set_num_threads(1)
     from stable_baselines3.common.monitor import Monitor
     from diagrams.gym_env import PegInHoleEnv
-    env = Monitor(PegInHoleEnv(task_config(c), action_penalty=c.action_penalty))
+    env = Monitor(PegInHoleEnv(task_config(c), action_penalty=c.action_penalty,
+                               residual_rotation=c.residual_rotation))
     env.reset(seed=c.seed * 1000 + rank)      # seeds the env's generator
     return env
 
@@ -110,8 +115,8 @@ def make_model(c: TrainConfig, env):
     model = TD3("MlpPolicy", env, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
                 learning_starts=c.learning_starts, batch_size=c.batch_size, tau=c.tau,
                 gamma=c.gamma, train_freq=1, gradient_steps=1,
-                action_noise=NormalActionNoise(np.zeros(6), np.array(
-                    [c.action_noise] * 3 + [c.rotation_noise] * 3)),
+                action_noise=NormalActionNoise(np.zeros(6 if c.residual_rotation else 3), np.array(
+                    [c.action_noise] * 3 + ([c.rotation_noise] * 3 if c.residual_rotation else []))),
                 policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
                 target_noise_clip=c.target_noise_clip, seed=c.seed, device="cpu",
                 policy_kwargs=dict(net_arch=dict(pi=list(c.hidden), qf=list(c.critic_hidden)),
@@ -125,7 +130,7 @@ def make_model(c: TrainConfig, env):
 
 def export_actor(model, c: TrainConfig):
     from models.residual_actor import ResidualActor
-    actor = ResidualActor(c.hidden)
+    actor = ResidualActor(c.hidden, action_dims=6 if c.residual_rotation else 3)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 

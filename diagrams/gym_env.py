@@ -19,14 +19,16 @@ from models.residual_actor import ACTION_SIZE, OBSERVATION_SIZE
 
 class PegInHoleEnv(gym.Env):
     """Observation (10): P_t (m), Q_t (w x y z), P_g (m) in the estimated hole
-    frame; action (6) in [-1, 1], scaled by the mixer to 10 mm / pi/50 rad.
+    frame; action (6, or 3 without ``residual_rotation``) in [-1, 1], scaled by
+    the mixer to 10 mm / pi/50 rad.
     Reward -||P_g|| (true frame), -2 after a slip, minus ``action_penalty``
     times the mean square residual (0 by default: the thesis's reward);
     terminated on success, truncated at the horizon. ``reset(seed=s)`` is deterministic in s."""
 
     metadata = {"render_modes": []}
 
-    def __init__(self, config: TaskConfig | None = None, action_penalty: float = 0.0):
+    def __init__(self, config: TaskConfig | None = None, action_penalty: float = 0.0,
+                 residual_rotation: bool = True):
         super().__init__()
         if action_penalty < 0:
             raise ValueError("action_penalty must be >= 0")
@@ -35,7 +37,10 @@ class PegInHoleEnv(gym.Env):
         self.episode = PegInHoleEpisode(self.config)
         # Positions (m) and quaternion components all lie well within +-2.
         self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+        # Without residual rotation the learner acts on the translation only
+        # (3-D); the mixer still receives a 6-D a_l, with zero rotation.
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE if residual_rotation else 3,),
+                                           np.float32)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -45,7 +50,8 @@ class PegInHoleEnv(gym.Env):
 
     def step(self, action):
         a = np.clip(np.asarray(action, float), -1.0, 1.0)
-        obs, reward, terminated, truncated, info = self.episode.step(a)
+        obs, reward, terminated, truncated, info = self.episode.step(
+            np.concatenate([a, np.zeros(ACTION_SIZE - len(a))]))
         # Optional shaping: a residual costs what it moves (mean square, [-1, 1]).
         reward -= self.action_penalty * float(np.mean(a**2))
         info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}

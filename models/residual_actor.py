@@ -48,11 +48,14 @@ def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 class ResidualActor(nn.Module):
     """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6."""
 
-    def __init__(self, hidden=(40,), history: int = 1):
+    def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE):
         super().__init__()
+        if action_dims not in (3, 6):
+            raise ValueError("action_dims must be 3 (translation) or 6 (translation, rotation)")
         self.hidden, self.history = [int(h) for h in hidden], int(history)
+        self.action_dims = int(action_dims)
         self.normalize = ObservationNormalizer(self.history)
-        self.mu = make_mlp(OBSERVATION_SIZE * self.history, self.hidden, ACTION_SIZE)
+        self.mu = make_mlp(OBSERVATION_SIZE * self.history, self.hidden, self.action_dims)
 
     def zero_last_layer(self):
         """Silver et al.: the residual starts at exactly zero."""
@@ -65,16 +68,18 @@ class ResidualActor(nn.Module):
         return self.mu(self.normalize(x))
 
     def act(self, observation) -> np.ndarray:
+        """The 6-D residual a_l; a translation-only actor gives zero rotation."""
         with torch.no_grad():
             x = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(1, -1)
-            return self.forward(x).numpy()[0].astype(float)
+            a = self.forward(x).numpy()[0].astype(float)
+        return np.concatenate([a, np.zeros(ACTION_SIZE - len(a))])
 
 
 def save_actor(actor: ResidualActor, path, **card) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
-            "history": actor.history,
+            "history": actor.history, "action_dims": actor.action_dims,
             "state_dict": {k: v.detach().clone() for k, v in actor.mu.state_dict().items()}}
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(data, tmp)
@@ -94,7 +99,7 @@ def load_actor(path) -> ResidualActor:
         raise PolicyFileError(f"{path}: not a {FORMAT} file")
     if data.get("version") != VERSION:
         raise PolicyFileError(f"{path}: version {data.get('version')} is not {VERSION}")
-    actor = ResidualActor(data["hidden"], data.get("history", 1))
+    actor = ResidualActor(data["hidden"], data.get("history", 1), data.get("action_dims", ACTION_SIZE))
     try:
         actor.mu.load_state_dict(data["state_dict"])
     except (RuntimeError, KeyError) as e:

@@ -98,3 +98,17 @@ def test_training_smoke_run_checkpoints_resumes_and_loads(tmp_path):
     assert insert.main(["--policy", f"residual:{run / 'policy.pt'}", "--episodes", "1",
                         "--horizon", "5", "--json", str(tmp_path / "e.json")]) == 0
     assert json.loads((tmp_path / "e.json").read_text())["n_episodes"] == 1
+
+
+def test_translation_only_actor_gives_zero_rotation():
+    torch.manual_seed(1)
+    actor = ResidualActor([40], action_dims=3)
+    system = ResidualPolicy(actor)
+    ctx = system.CreateDefaultContext()
+    obs = np.array([0.001, 0.0, -0.004, 1.0, 0.0, 0.0, 0.0, 0.004, -0.003, 0.13])
+    system.GetInputPort("observations").FixValue(ctx, obs)
+    a = system.GetOutputPort("a_l").Eval(ctx)
+    with torch.no_grad():
+        expected = actor(torch.tensor(obs, dtype=torch.float32)[None])[0].numpy()
+    np.testing.assert_allclose(a[:3], expected, rtol=1e-6)
+    np.testing.assert_array_equal(a[3:], 0.0)
