@@ -10,7 +10,6 @@ mean lambda, wall time), checkpoints/ (model + replay buffer every
 project's weight format) and card.json (config, seed, steps, wall time).
 """
 
-from __future__ import annotations
 
 import argparse
 import csv

@@ -1,6 +1,5 @@
 """Station + Cartesian impedance controller + trajectory sub-stepper."""
 
-from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field

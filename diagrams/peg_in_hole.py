@@ -1,6 +1,5 @@
 """The full peg-in-hole task diagram (thesis figure 4.7)."""
 
-from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field

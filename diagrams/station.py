@@ -1,6 +1,5 @@
 """The peg-in-hole station: Panda + peg + holed block in a MultibodyPlant."""
 
-from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field

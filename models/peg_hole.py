@@ -19,7 +19,6 @@ Contact representation (chosen for fidelity and speed, see README):
   contact than a triangle mesh, and a compliant mesh could not have a hole.
 """
 
-from __future__ import annotations
 
 import dataclasses
 import math

@@ -112,3 +112,14 @@ def test_translation_only_actor_gives_zero_rotation():
         expected = actor(torch.tensor(obs, dtype=torch.float32)[None])[0].numpy()
     np.testing.assert_allclose(a[:3], expected, rtol=1e-6)
     np.testing.assert_array_equal(a[3:], 0.0)
+
+
+def test_configs_load_from_yaml(tmp_path):
+    from pydrake.common.yaml import yaml_load_typed
+    from apps.train_residual import TrainConfig
+    (tmp_path / "c.yaml").write_text("checkpoint_every: 1000\nhidden: [32]\n")
+    c = yaml_load_typed(schema=TrainConfig, filename=str(tmp_path / "c.yaml"), defaults=TrainConfig())
+    assert c.checkpoint_every == 1000 and c.hidden == [32] and c.batch_size == 128
+    t = yaml_load_typed(schema=TaskConfig, data="horizon: 50\ncompliant:\n  station:\n"
+                        "    peg_hole:\n      hole_diameter: 0.051\n", defaults=TaskConfig())
+    assert t.horizon == 50 and t.compliant.station.peg_hole.hole_diameter == 0.051
