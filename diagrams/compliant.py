@@ -85,9 +85,9 @@ def MakeCompliantStation(config: CompliantConfig, meshcat=None):
     for name in ("X_WP_desired", "X_WP_goal", "step_done"):
         builder.ExportOutput(substepper.GetOutputPort(name), name)
     if meshcat is not None:
-        plant = station.GetSubsystemByName("plant")
-        AddStationVisualizers(builder, plant, station.GetSubsystemByName("scene_graph"),
-                              meshcat, contact=config.station.visualize_contact)
+        AddStationVisualizers(builder, station.GetOutputPort("query_object"),
+                              station.GetOutputPort("contact_results"), meshcat,
+                              contact=config.station.visualize_contact)
     diagram = builder.Build()
     diagram.set_name("compliant_station")
     return diagram

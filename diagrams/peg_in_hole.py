@@ -119,8 +119,9 @@ def MakePegInHole(config: TaskConfig, meshcat=None, residual_actor=None):
         builder.ExportOutput(station.GetOutputPort(name), name)
     builder.ExportOutput(controller.GetOutputPort("tau"), "tau")
     if meshcat is not None:
-        AddStationVisualizers(builder, plant, station.GetSubsystemByName("scene_graph"),
-                              meshcat, contact=station_config.visualize_contact)
+        AddStationVisualizers(builder, station.GetOutputPort("query_object"),
+                              station.GetOutputPort("contact_results"), meshcat,
+                              contact=station_config.visualize_contact)
     diagram = builder.Build()
     diagram.set_name("peg_in_hole")
     return diagram

@@ -168,7 +168,8 @@ def MakePegInHoleStation(config: StationConfig, meshcat=None):
 
     Input ports: ``panda_actuation`` (7 arm joint torques, Nm).
     Output ports: ``panda_state`` (q, v of the 7 arm joints; rad, rad/s),
-    ``body_poses`` (X_WB of every body), ``contact_results``, ``plant_state``.
+    ``body_poses`` (X_WB of every body), ``contact_results``, ``plant_state``,
+    ``query_object`` (for visualizers outside the station).
     """
     config = dataclasses.replace(config)
     builder = DiagramBuilder()
@@ -193,21 +194,26 @@ def MakePegInHoleStation(config: StationConfig, meshcat=None):
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     if meshcat is not None:
-        AddStationVisualizers(builder, plant, scene_graph, meshcat,
+        AddStationVisualizers(builder, scene_graph.get_query_output_port(),
+                              plant.get_contact_results_output_port(), meshcat,
                               contact=config.visualize_contact)
     diagram = builder.Build()
     diagram.set_name("peg_in_hole_station")
     return diagram
 
 
-def AddStationVisualizers(builder, plant, scene_graph, meshcat, contact=True):
+def AddStationVisualizers(builder, query_object_port, contact_results_port, meshcat,
+                          contact=True):
+    """Meshcat (illustration) and contact visualizers fed from ports, so that
+    they work whether the station is this builder's or a nested diagram."""
     vis = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+        builder, query_object_port, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
     vis.set_name("meshcat_visualizer")
     if contact:
-        cv = ContactVisualizer.AddToBuilder(builder, plant, meshcat,
-                                            ContactVisualizerParams(newtons_per_meter=200))
+        cv = ContactVisualizer.AddToBuilder(builder, contact_results_port, query_object_port,
+                                            meshcat, ContactVisualizerParams(newtons_per_meter=200))
         cv.set_name("contact_visualizer")
 
 

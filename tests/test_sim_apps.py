@@ -70,3 +70,15 @@ def test_insert_runs_a_short_episode_and_writes_json(tmp_path):
                 "max_contact_force_n", "slip_count", "records"):
         assert key in data
     assert data["records"][0]["steps"] == 3
+
+
+def test_nested_diagrams_build_with_meshcat():
+    """The visualizers take the station's exported ports (the regression that
+    broke `make demo`)."""
+    from pydrake.geometry import Meshcat
+    from diagrams.compliant import CompliantConfig, MakeCompliantStation
+    from diagrams.peg_in_hole import MakePegInHole, TaskConfig
+    meshcat = Meshcat()
+    for diagram in (MakeCompliantStation(CompliantConfig(), meshcat), MakePegInHole(TaskConfig(), meshcat)):
+        dot = diagram.GetGraphvizString()
+        assert "meshcat_visualizer" in dot and "contact_visualizer" in dot
