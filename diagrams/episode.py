@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
 from diagrams.compliant import ResetCompliant
@@ -39,11 +39,10 @@ class PegInHoleEpisode:
     def observation(self) -> np.ndarray:
         return np.array(self._port("observations"))
 
-    def initial_peg_pose(self, rng) -> RigidTransform:
+    def initial_peg_position(self, rng) -> np.ndarray:
+        """p_WP (m): uniform in the config's box, given in the true hole frame."""
         c = self.config
-        p_HP = rng.uniform(c.initial_min, c.initial_max)
-        R_WP = RotationMatrix()       # the peg stands upright, P's z up
-        return RigidTransform(R_WP, self._X_WH @ p_HP)
+        return self._X_WH @ rng.uniform(c.initial_min, c.initial_max)
 
     def hole_estimate_error(self, rng):
         c = self.config
@@ -55,15 +54,15 @@ class PegInHoleEpisode:
     # -- episode ------------------------------------------------------------
     def reset(self, seed: int) -> np.ndarray:
         rng = np.random.default_rng(seed)
-        X_WP0 = self.initial_peg_pose(rng)
+        p_WP0 = self.initial_peg_position(rng)
         dx, dy, dyaw = self.hole_estimate_error(rng)
         self.context.SetTimeStateAndParametersFrom(self._default)
         cplant = self._controller.controller_plant()
         q0 = self.config.compliant.station.q0
-        # Keep the hand's yaw of the home posture: solve for that orientation.
+        # The peg upright with the hand's yaw of the home posture.
         ctx = cplant.CreateDefaultContext()
         R_home = cplant.GetFrameByName("P").CalcPoseInWorld(ctx).rotation()
-        q = SolvePoseIK(cplant, "P", RigidTransform(R_home, X_WP0.translation()), q0)
+        q = SolvePoseIK(cplant, "P", RigidTransform(R_home, p_WP0), q0)
         ResetCompliant(self.diagram, self.context, q, self.config.compliant.station.peg_hole)
         self._observer.SetHoleEstimateError(
             self._observer.GetMyMutableContextFromRoot(self.context), dx, dy, 0.0, dyaw)

@@ -19,7 +19,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, Multiplexer
 
-from models.panda import AddPanda, ARM_JOINTS
+from models.panda import AddPanda
 from models.peg_hole import PegHoleConfig, block_boxes, collision_peg_radius
 
 GRASPS = ("weld", "friction")
@@ -215,10 +215,6 @@ def AddStationVisualizers(builder, query_object_port, contact_results_port, mesh
         cv = ContactVisualizer.AddToBuilder(builder, contact_results_port, query_object_port,
                                             meshcat, ContactVisualizerParams(newtons_per_meter=200))
         cv.set_name("contact_visualizer")
-
-
-def panda_arm_joint_indices(plant, panda):
-    return [plant.GetJointByName(n, panda).position_start() for n in ARM_JOINTS]
 
 
 def MeasureEffectiveRadialClearance(diagram, peg_hole: PegHoleConfig):
