@@ -134,50 +134,49 @@ def export_actor(model, c: TrainConfig):
     return actor.eval()
 
 
-class ProgressCallback:
-    """tqdm bar, per-episode CSV rows and periodic checkpoints."""
+def make_progress_callback(out: Path, c: TrainConfig, start_wall: float):
+    """tqdm bar, per-episode CSV rows and periodic checkpoints (SB3 callback;
+    built here so that importing this module does not import SB3)."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    def __new__(cls, *args, **kwargs):
-        from stable_baselines3.common.callbacks import BaseCallback
+    class _Callback(BaseCallback):
+        def __init__(self, out: Path, c: TrainConfig, start_wall: float):
+            super().__init__()
+            self.out, self.c, self.wall0 = out, c, start_wall
+            self.csv_path = out / "progress.csv"
+            self.lams = [[] for _ in range(c.n_envs)]
 
-        class _Callback(BaseCallback):
-            def __init__(self, out: Path, c: TrainConfig, start_wall: float):
-                super().__init__()
-                self.out, self.c, self.wall0 = out, c, start_wall
-                self.csv_path = out / "progress.csv"
-                self.lams = [[] for _ in range(c.n_envs)]
+        def _on_training_start(self):
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.c.total_steps, initial=self.num_timesteps,
+                            unit="step", desc="TD3", file=sys.stderr)
+            new = not self.csv_path.exists()
+            self.csv_file = open(self.csv_path, "a", newline="")
+            self.writer = csv.writer(self.csv_file)
+            if new:
+                self.writer.writerow(["timesteps", "episode_return", "episode_steps",
+                                      "success", "mean_lambda", "wall_s"])
 
-            def _on_training_start(self):
-                from tqdm import tqdm
-                self.bar = tqdm(total=self.c.total_steps, initial=self.num_timesteps,
-                                unit="step", desc="TD3", file=sys.stderr)
-                new = not self.csv_path.exists()
-                self.csv_file = open(self.csv_path, "a", newline="")
-                self.writer = csv.writer(self.csv_file)
-                if new:
-                    self.writer.writerow(["timesteps", "episode_return", "episode_steps",
-                                          "success", "mean_lambda", "wall_s"])
+        def _on_step(self):
+            self.bar.update(self.training_env.num_envs)
+            for i, info in enumerate(self.locals["infos"]):
+                self.lams[i].append(info.get("lam", np.nan))
+                if "episode" in info:
+                    self.writer.writerow([self.num_timesteps, info["episode"]["r"],
+                                          info["episode"]["l"], int(info.get("success", False)),
+                                          float(np.nanmean(self.lams[i])),
+                                          time.perf_counter() - self.wall0])
+                    self.csv_file.flush()
+                    self.lams[i] = []
+            if self.num_timesteps % self.c.checkpoint_every < self.training_env.num_envs:
+                save_checkpoint(self.model, self.out)
+            return True
 
-            def _on_step(self):
-                self.bar.update(self.training_env.num_envs)
-                for i, info in enumerate(self.locals["infos"]):
-                    self.lams[i].append(info.get("lam", np.nan))
-                    if "episode" in info:
-                        self.writer.writerow([self.num_timesteps, info["episode"]["r"],
-                                              info["episode"]["l"], int(info.get("success", False)),
-                                              float(np.nanmean(self.lams[i])),
-                                              time.perf_counter() - self.wall0])
-                        self.csv_file.flush()
-                        self.lams[i] = []
-                if self.num_timesteps % self.c.checkpoint_every < self.training_env.num_envs:
-                    save_checkpoint(self.model, self.out)
-                return True
+        def _on_training_end(self):
+            self.bar.close()
+            self.csv_file.close()
 
-            def _on_training_end(self):
-                self.bar.close()
-                self.csv_file.close()
-
-        return _Callback(*args, **kwargs)
+    return _Callback(out, c, start_wall)
 
 
 def save_checkpoint(model, out: Path):
@@ -262,7 +261,7 @@ def main_impl(argv=None):
     interrupted = False
     try:
         if remaining > 0:
-            model.learn(remaining, callback=ProgressCallback(out, c, wall0),
+            model.learn(remaining, callback=make_progress_callback(out, c, wall0),
                         reset_num_timesteps=not args.resume)
     except KeyboardInterrupt:
         interrupted = True

@@ -437,11 +437,19 @@ def write_npz(dataset: Dataset, path) -> Path:
         labels=np.array([str(d.label) for d in dataset.demonstrations]),
         sources=np.array([str(d.source or "") for d in dataset.demonstrations]),
     )
+    return save_npz_atomic(path, arrays)
+
+
+def save_npz_atomic(path, arrays) -> Path:
+    """Write ``arrays`` to ``path`` as compressed NPZ via a temporary file and a
+    rename, so that a failure never leaves a half-written file."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
     os.close(fd)
     try:
-        np.savez_compressed(tmp, **arrays)
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

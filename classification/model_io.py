@@ -21,7 +21,6 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import os
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .classifiers import make_classifier
-from .demonstration import CHANNELS, to_sktime_panel
+from .demonstration import CHANNELS, save_npz_atomic, to_sktime_panel
 
 FORMAT = "demo2assembly-classifier"
 VERSION = 1
@@ -95,18 +94,7 @@ def save_model(path, method, clf, series, labels, *, channels=CHANNELS, seed=0, 
         values=np.concatenate(series, axis=0).astype(np.float64),
         labels=np.array([str(v) for v in labels]), check=np.array([str(v) for v in check]),
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return save_npz_atomic(path, arrays)
 
 
 def _json_default(o):

@@ -13,7 +13,7 @@ from pydrake.geometry import (AddCompliantHydroelasticProperties,
                               Role)
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
-from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction,
+from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
                                      MultibodyPlantConfig)
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
@@ -239,8 +239,6 @@ def MeasureEffectiveRadialClearance(diagram, peg_hole: PegHoleConfig):
 def MakeControllerPlant(config: StationConfig):
     """A continuous 7-DoF plant of the arm, the welded hand and the grasped
     peg's inertia, with frames EE and P, for the controller's model."""
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import SpatialInertia
     c = config.peg_hole
     plant = MultibodyPlant(0.0)
     panda = AddPanda(plant, finger_opening=0.5 * c.peg_diameter)

@@ -75,7 +75,7 @@ class ResidualActor(nn.Module):
         return np.concatenate([a, np.zeros(ACTION_SIZE - len(a))])
 
 
-def save_actor(actor: ResidualActor, path, **card) -> None:
+def save_actor(actor: ResidualActor, path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
