@@ -27,7 +27,7 @@ class SpiralSearchPolicy:
 
     def __init__(self, *, lam: float, hole_depth: float, pitch: float = 0.006,
                  arc_step: float = 0.004, max_radius: float = 0.014,
-                 blocked_threshold: float = 0.002, lift: float = 1.0):
+                 blocked_threshold: float = 0.002, lift: float = 0.0):
         if not 0 <= lam < 1:
             raise ValueError("lam must be in [0, 1) for the residual to act")
         self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
@@ -60,5 +60,5 @@ class SpiralSearchPolicy:
             if self._pitch * self._theta / (2 * math.pi) > self._rmax:
                 self._theta = 0.0
             a[:2] = np.clip((self.target(self._theta) - P_g[:2]) * self._gain, -1, 1)
-            a[2] = self._lift          # press lightly while sliding
+            a[2] = self._lift          # 0: the nominal's light press at the surface
         return a

@@ -22,6 +22,11 @@ class NominalConfig:
     search_radius: float = 0.02
     step: float = 0.010
     descend_step: float = 0.020     # unclipped; with lambda = 0.5 it gives 10 mm per step
+    # Within (3 mm below, 2 mm above) the block top: 1.5 mm per step after the
+    # mixer, a light press under which the peg slides on the surface (against
+    # 10 mm, friction held it even with a residual lifting at full scale).
+    touch_step: float = 0.003
+    touch_band: list[float] = field(default_factory=lambda: [0.003, 0.002])
     diagonal_approach: bool = True
 
 
@@ -31,6 +36,9 @@ class MixerConfig:
     lam: float = 0.5
     lambda_outside: float = 0.99
     decay_scale: float = 0.13
+    # Depth (m below the block top, estimated frame) from which the nominal
+    # descent alone drives (lambda = 1); 0 lets the residual act everywhere.
+    inserted_depth: float = 0.010
 
 
 @dataclass
@@ -79,17 +87,21 @@ def MakePegInHole(config: TaskConfig, meshcat=None, residual_actor=None):
     true_pose = builder.AddNamedSystem("peg_true_pose", BodyFramePose(
         int(peg.index()), RigidTransform([0, 0, -0.5 * L])))
     observer = builder.AddNamedSystem("observer", PegHoleObserver(
-        X_WH(station_config.peg_hole), success_tolerance=config.success_tolerance))
+        X_WH(station_config.peg_hole), success_tolerance=config.success_tolerance,
+        lateral_tolerance=station_config.peg_hole.radial_clearance + 0.5e-3))
     n = config.nominal
     nominal = builder.AddNamedSystem("nominal_policy", NominalRegionPolicy(
         hole_depth=station_config.peg_hole.hole_depth, plane_height=n.plane_height,
         align_radius=n.align_radius, search_radius=n.search_radius, step=n.step,
-        descend_step=n.descend_step, peg_radius=0.5 * station_config.peg_hole.peg_diameter,
+        descend_step=n.descend_step, touch_step=n.touch_step,
+        touch_band=tuple(n.touch_band), peg_radius=0.5 * station_config.peg_hole.peg_diameter,
         block_half_width=(0.5 * station_config.peg_hole.block_width
                           if n.diagonal_approach else None)))
     m = config.mixer
     mixer = builder.AddNamedSystem("mixer", LambdaMixer(
-        m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale))
+        m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
+        inserted_below=(station_config.peg_hole.hole_depth - m.inserted_depth
+                        if m.inserted_depth > 0 else None)))
     builder.Connect(station.GetOutputPort("body_poses"), true_pose.GetInputPort("body_poses"))
     builder.Connect(true_pose.GetOutputPort("X_WF"), observer.GetInputPort("X_WP_true"))
     builder.Connect(controller.GetOutputPort("X_WC"), observer.GetInputPort("X_WP"))

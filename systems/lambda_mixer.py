@@ -18,11 +18,13 @@ class LambdaMixer(LeafSystem):
 
     Modes: ``constant`` (lambda everywhere), ``region`` (lambda_outside in
     regions I and II, lambda in III; thesis: 0.99 outside), ``decayed`` (in III,
-    lambda = clip(||p_HP|| / decay_scale, lambda_min, 1))."""
+    lambda = clip(||p_HP|| / decay_scale, lambda_min, 1)). With
+    ``inserted_below`` (m, height in H), lambda is 1 in every mode once the peg
+    is below it, down in the hole: the nominal descent alone drives there."""
 
     def __init__(self, mode: str = "region", lam: float = 0.5, *,
                  lambda_outside: float = 0.99, decay_scale: float = 0.13,
-                 lambda_min: float = 0.01):
+                 lambda_min: float = 0.01, inserted_below: float | None = None):
         super().__init__()
         if mode not in MODES:
             raise ValueError(f"mode = {mode!r}: choose one of {MODES}")
@@ -34,6 +36,7 @@ class LambdaMixer(LeafSystem):
             raise ValueError("decay_scale must be positive (m)")
         self._mode, self._lam = mode, float(lam)
         self._outside, self._scale, self._min = lambda_outside, decay_scale, lambda_min
+        self._inserted = -np.inf if inserted_below is None else float(inserted_below)
         self._scale_l = np.array([MAX_TRANSLATION] * 3 + [MAX_ROTATION] * 3)
         self._a_n = self.DeclareVectorInputPort("a_n", 6)
         self._a_l = self.DeclareVectorInputPort("a_l", 6)
@@ -43,6 +46,8 @@ class LambdaMixer(LeafSystem):
         self.DeclareVectorOutputPort("lambda", 1, self._CalcLambda)
 
     def lam(self, region: int, p_HP) -> float:
+        if p_HP[2] < self._inserted:
+            return 1.0
         if self._mode == "constant":
             return self._lam
         if region != REGION_III:

@@ -7,7 +7,11 @@ bottom; the block top is at ``hole_depth``. Regions:
       a diagonal move, when ``block_half_width`` is given);
   II  at or above Pi1 and not aligned with the opening: move horizontally to it;
   III aligned with the opening (any height), or below Pi1 inside the search
-      zone: descend by a constant small displacement, also after contact.
+      zone: descend by a constant small displacement, also after contact;
+      within ``touch_band`` (m below, m above) of the block top the step is
+      ``touch_step`` instead, so that the peg meets the surface gently and a
+      residual can lift the press off it (at lambda = 0.5 it can cancel a
+      10 mm step, not a 20 mm one), then ``descend_step`` again inside the hole.
 """
 
 from __future__ import annotations
@@ -26,18 +30,24 @@ class NominalRegionPolicy(LeafSystem):
     def __init__(self, *, hole_depth: float, plane_height: float = 0.02,
                  align_radius: float = 0.002, search_radius: float = 0.015,
                  step: float = 0.010, descend_step: float = 0.016,
+                 touch_step: float | None = None, touch_band=(0.003, 0.005),
                  block_half_width: float | None = None, peg_radius: float = 0.025):
         super().__init__()
+        touch_step = descend_step if touch_step is None else touch_step
         for name, value in dict(hole_depth=hole_depth, plane_height=plane_height,
                                 align_radius=align_radius, search_radius=search_radius,
-                                step=step, descend_step=descend_step).items():
+                                step=step, descend_step=descend_step,
+                                touch_step=touch_step).items():
             if not value > 0:
                 raise ValueError(f"{name} = {value}: must be positive (m)")
         if search_radius < align_radius:
             raise ValueError("search_radius must be >= align_radius")
         self._z1 = hole_depth + plane_height
         self._align, self._search = align_radius, search_radius
-        self._step, self._down = step, descend_step
+        if len(touch_band) != 2 or min(touch_band) < 0:
+            raise ValueError("touch_band must be (below, above) >= 0 (m)")
+        self._step, self._down, self._touch = step, descend_step, touch_step
+        self._touch_lo, self._touch_hi = hole_depth - touch_band[0], hole_depth + touch_band[1]
         # Keep-out half-size (max-norm, m) of the block's footprint for the peg.
         self._keep_out = (None if block_half_width is None
                           else block_half_width + peg_radius + 0.01)
@@ -66,7 +76,8 @@ class NominalRegionPolicy(LeafSystem):
             n = np.linalg.norm(d)
             a[:2] = d if n <= self._step else d * (self._step / n)
         else:
-            a[2] = -self._down
+            touching = self._touch_lo < p_HP[2] <= self._touch_hi
+            a[2] = -(self._touch if touching else self._down)
         return a
 
     def _approach_outside_footprint(self, p_xy) -> np.ndarray:

@@ -27,17 +27,21 @@ class PegHoleObserver(LeafSystem):
     Outputs: ``observations`` (P_t 3, Q_t 4, P_g 3: the step's position and
     quaternion error and the peg position, all in the estimated hole frame),
     ``p_HP_estimated`` (3), ``reward`` (-||p_HP|| in the true frame, -2 once the
-    peg has slipped), ``success`` (1 when within ``success_tolerance`` of the
-    hole bottom), ``slipped`` (1 when the peg is more than ``slip_tolerance``
-    from where the grasp model puts it)."""
+    peg has slipped), ``success`` (1 when the peg bottom is within
+    ``success_tolerance`` of the hole bottom in height and within
+    ``lateral_tolerance`` of the hole axis: a peg down in the hole may rest
+    against its wall, as far off the axis as the radial clearance),
+    ``slipped`` (1 when the peg is more than ``slip_tolerance`` from where the
+    grasp model puts it)."""
 
     def __init__(self, X_WH: RigidTransform, *, success_tolerance: float = 0.005,
-                 slip_tolerance: float = 0.01):
+                 lateral_tolerance: float = 0.0055, slip_tolerance: float = 0.01):
         super().__init__()
-        if success_tolerance <= 0 or slip_tolerance <= 0:
-            raise ValueError("success_tolerance and slip_tolerance must be positive (m)")
+        if min(success_tolerance, lateral_tolerance, slip_tolerance) <= 0:
+            raise ValueError("success_tolerance, lateral_tolerance and slip_tolerance "
+                             "must be positive (m)")
         self._X_WH = RigidTransform(X_WH)
-        self._tol, self._slip = success_tolerance, slip_tolerance
+        self._tol, self._lateral, self._slip = success_tolerance, lateral_tolerance, slip_tolerance
         self._goal = self.DeclareAbstractInputPort("X_WP_goal", AbstractValue.Make(RigidTransform()))
         self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
         self._X_true = self.DeclareAbstractInputPort("X_WP_true", AbstractValue.Make(RigidTransform()))
@@ -81,8 +85,12 @@ class PegHoleObserver(LeafSystem):
         r = SLIP_REWARD if self.slipped(context) else -np.linalg.norm(self.p_HP_true(context))
         output.SetFromVector([r])
 
+    def success(self, context) -> bool:
+        p = self.p_HP_true(context)
+        return bool(abs(p[2]) <= self._tol and np.hypot(p[0], p[1]) <= self._lateral)
+
     def _CalcSuccess(self, context, output):
-        output.SetFromVector([float(np.linalg.norm(self.p_HP_true(context)) <= self._tol)])
+        output.SetFromVector([float(self.success(context))])
 
     def _CalcSlipped(self, context, output):
         output.SetFromVector([float(self.slipped(context))])

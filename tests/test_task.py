@@ -35,6 +35,14 @@ def test_region_actions():
     np.testing.assert_allclose(sys.action([0.001, 0, 0.05]), [0, 0, -0.008, 0, 0, 0])
 
 
+def test_touch_step_near_the_block_top():
+    sys = NominalRegionPolicy(hole_depth=0.13, descend_step=0.02, touch_step=0.01,
+                              touch_band=(0.003, 0.005))
+    for z, step in ((0.1351, 0.02), (0.135, 0.01), (0.131, 0.01), (0.1271, 0.01), (0.127, 0.02),
+                    (0.05, 0.02)):
+        np.testing.assert_allclose(sys.action([0.001, 0, z])[2], -step, err_msg=f"z = {z}")
+
+
 def _mix(mixer, a_n, a_l, region, p):
     ctx = mixer.CreateDefaultContext()
     for name, v in (("a_n", a_n), ("a_l", a_l), ("region", [region]), ("p_HP", p)):
@@ -57,6 +65,17 @@ def test_mixer_region_mode():
     assert lam == 0.99
     _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.2])
     assert lam == 0.6
+
+
+def test_mixer_gives_the_nominal_alone_down_in_the_hole():
+    m = LambdaMixer("region", 0.5, inserted_below=0.12)
+    a_l = [0.5, 0, 1, 0, 0, 0]
+    a, lam = _mix(m, [0, 0, -0.02, 0, 0, 0], a_l, REGION_III, [0, 0, 0.1199])
+    assert lam == 1.0
+    np.testing.assert_allclose(a, [0, 0, -0.01, 0, 0, 0])      # nominal, clipped to 10 mm
+    a, lam = _mix(m, [0, 0, -0.02, 0, 0, 0], a_l, REGION_III, [0, 0, 0.1201])
+    assert lam == 0.5
+    np.testing.assert_allclose(a, [0.0025, 0, -0.005, 0, 0, 0])
 
 
 def test_mixer_decayed_mode_and_clipping():
@@ -100,6 +119,11 @@ def test_observation_reward_success_on_hand_built_poses():
     assert obs.GetOutputPort("success").Eval(ctx)[0] == 1
     assert obs.GetOutputPort("slipped").Eval(ctx)[0] == 1       # 12 cm from the grasp model
     assert obs.GetOutputPort("reward").Eval(ctx)[0] == -2.0
+    # Down in the hole against its wall (5 mm off the axis) is a success; down
+    # on the table beside the block is not, nor is hanging 6 mm above the bottom.
+    for p_HP, expected in (([0.005, 0.0, 0.002], 1), ([0.0, 0.04, 0.0], 0), ([0.0, 0.0, 0.006], 0)):
+        obs.GetInputPort("X_WP_true").FixValue(ctx, RigidTransform(np.add([0.5, 0.0, 0.0], p_HP)))
+        assert obs.GetOutputPort("success").Eval(ctx)[0] == expected, p_HP
 
 
 @pytest.fixture(scope="module")
