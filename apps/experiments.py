@@ -7,6 +7,8 @@
         apps.train_residual (resumable: finished runs are reused).
     python -m apps.experiments fig64 --policy models/policies/residual.pt --out runs/fig64
         Figure 6.4: a_n and a_l per learning step in one successful episode.
+    python -m apps.experiments curve --run runs/residual --out runs/residual/curve.png
+        Success rate and mean return of one training run's episodes over training.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ def fig63(args):
                 extra = ["--resume"] if (run / "checkpoints" / "model.zip").is_file() else [
                     "--seed", str(seed), "--friction", friction, "--mixer", mixer,
                     "--start", args.start, "--horizon", str(args.horizon),
+                    "--end-depth", str(args.end_depth),
                     "--hole-xy-error", str(args.hole_xy_error), "--envs", str(args.envs)]
                 code = train_residual.main(["--out", str(run), "--steps", str(args.steps)] + extra)
                 if code != 0:
@@ -117,6 +120,39 @@ def fig64(args):
     return 0
 
 
+def curve(args):
+    run = Path(args.run)
+    if not (run / "progress.csv").is_file():
+        raise UsageError(f"{run}: no progress.csv (not a training run folder)")
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    if not rows:
+        raise UsageError(f"{run}/progress.csv has no episodes yet")
+    t = np.array([int(r["timesteps"]) for r in rows])
+    bins = np.arange(0, t.max() + args.bin, args.bin)
+    success = success_curve(run / "progress.csv", bins)
+    ret = np.array([float(r["episode_return"]) for r in rows])
+    mean_ret = np.array([ret[(t > a) & (t <= b)].mean() if ((t > a) & (t <= b)).any() else np.nan
+                         for a, b in zip(bins[:-1], bins[1:])])
+    out = Path(args.out)
+    write_json(out.with_suffix(".json"), dict(run=str(run), bins=bins.tolist(),
+                                              success=success.tolist(), mean_return=mean_ret.tolist()))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    x = 0.5 * (bins[:-1] + bins[1:])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(x, success, "o-", label="success rate")
+    ax.set_xlabel("training steps")
+    ax.set_ylabel(f"success rate (training episodes, per {args.bin} steps)")
+    ax.set_ylim(0, 1.02)
+    ax2 = ax.twinx()
+    ax2.plot(x, mean_ret, "s--", color="tab:orange", label="mean return")
+    ax2.set_ylabel("mean episode return")
+    fig.legend(loc="lower right", bbox_to_anchor=(0.85, 0.2))
+    save_figure(fig, out)
+    return 0
+
+
 def main_impl(argv=None):
     p = argparse.ArgumentParser(prog="python -m apps.experiments", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -127,7 +163,9 @@ def main_impl(argv=None):
     a.add_argument("--bins", type=int, default=10)
     a.add_argument("--envs", type=int, default=2)
     a.add_argument("--start", default="above_hole", choices=["table", "above_hole"])
-    a.add_argument("--horizon", type=int, default=36)
+    a.add_argument("--horizon", type=int, default=24)
+    a.add_argument("--end-depth", type=float, default=0.015,
+                   help="training episodes end, a success, this deep in the hole (m)")
     a.add_argument("--hole-xy-error", type=float, default=0.008)
     a.add_argument("--out", default="runs/fig63")
     b = sub.add_parser("fig64", help="a_n and a_l in one successful episode")
@@ -136,7 +174,15 @@ def main_impl(argv=None):
     b.add_argument("--seed", type=int, default=5000)
     b.add_argument("--tries", type=int, default=20)
     b.add_argument("--out", default="runs/fig64")
+    c = sub.add_parser("curve", help="success rate and return over one training run")
+    c.add_argument("--run", required=True, help="training run folder (with progress.csv)")
+    c.add_argument("--bin", type=int, default=1000, help="training steps per point")
+    c.add_argument("--out", required=True, help="PNG path (a JSON is written beside it)")
     args = p.parse_args(argv)
+    if args.which == "curve":
+        if args.bin < 1:
+            raise UsageError("--bin must be >= 1")
+        return curve(args)
     if args.which == "fig63":
         if args.seeds < 1 or args.steps < 1 or args.bins < 1:
             raise UsageError("--seeds, --steps and --bins must be >= 1")

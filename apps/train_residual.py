@@ -6,7 +6,8 @@
 
 Writes under --out: progress.csv (per episode: timesteps, return, success,
 mean lambda, wall time), checkpoints/ (model + replay buffer every
---checkpoint-every steps, and on Ctrl-C), policy.pt (the actor in the
+--checkpoint-every steps, and on Ctrl-C; the actor at each of those steps as
+policy_<steps>.pt), policy.pt (the actor in the
 project's weight format) and card.json (config, seed, steps, wall time).
 """
 
@@ -43,16 +44,19 @@ class TrainConfig:
     action_noise: float = 0.3              # Gaussian sigma of the translation dims
     rotation_noise: float = 0.05           # of the rotation dims: tilts accumulate
     policy_delay: int = 2
+    gradient_steps: int = 2                # per vector step of n_envs transitions
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
     checkpoint_every: int = 5000
     # Reward shaping: minus this times the mean square residual action. Without
     # it TD3 drove the actor to a constant saturated residual within 3000 steps.
     action_penalty: float = 0.1
-    # The nominal policy never rotates and the hole is vertical: a learned
-    # rotation residual only tilted and jammed the peg in our runs, so by
-    # default the residual acts on the translation (3-D action).
-    residual_rotation: bool = False
+    # Which leading components of a_l the learner drives: 2 (dx, dy), 3 (the
+    # translation) or 6. The nominal policy never rotates and the hole is
+    # vertical: a rotation residual only tilted and jammed the peg in our runs;
+    # a height residual learnt to hover over the surface (the nominal presses
+    # lightly there), so by default the residual moves the peg horizontally.
+    action_dims: int = 2
     # Task
     preset: str = "thesis"
     friction: float = 0.3
@@ -65,6 +69,10 @@ class TrainConfig:
     # "above_hole" (just above plane Pi1 over the estimated hole, where the
     # residual acts; an episode then spends no steps on the approach).
     start: str = "table"
+    # A training episode ends, counted a success, once the peg is this deep in
+    # the hole (m; the mixer's inserted_depth leaves the rest to the nominal
+    # descent); 0 trains on the full task. Evaluation is always the full task.
+    end_depth: float = 0.0
 
 
 def task_config(c: TrainConfig):
@@ -88,7 +96,7 @@ def make_env(c: TrainConfig, rank: int):
     from stable_baselines3.common.monitor import Monitor
     from diagrams.gym_env import PegInHoleEnv
     env = Monitor(PegInHoleEnv(task_config(c), action_penalty=c.action_penalty,
-                               residual_rotation=c.residual_rotation))
+                               action_dims=c.action_dims, end_depth=c.end_depth))
     env.reset(seed=c.seed * 1000 + rank)      # seeds the env's generator
     return env
 
@@ -113,9 +121,9 @@ def make_model(c: TrainConfig, env):
     from stable_baselines3.common.noise import NormalActionNoise
     model = TD3("MlpPolicy", env, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
                 learning_starts=c.learning_starts, batch_size=c.batch_size, tau=c.tau,
-                gamma=c.gamma, train_freq=1, gradient_steps=1,
-                action_noise=NormalActionNoise(np.zeros(6 if c.residual_rotation else 3), np.array(
-                    [c.action_noise] * 3 + ([c.rotation_noise] * 3 if c.residual_rotation else []))),
+                gamma=c.gamma, train_freq=1, gradient_steps=c.gradient_steps,
+                action_noise=NormalActionNoise(np.zeros(c.action_dims), np.array(
+                    ([c.action_noise] * 3 + [c.rotation_noise] * 3)[:c.action_dims])),
                 policy_delay=c.policy_delay, target_policy_noise=c.target_policy_noise,
                 target_noise_clip=c.target_noise_clip, seed=c.seed, device="cpu",
                 policy_kwargs=dict(net_arch=dict(pi=list(c.hidden), qf=list(c.critic_hidden)),
@@ -129,7 +137,7 @@ def make_model(c: TrainConfig, env):
 
 def export_actor(model, c: TrainConfig):
     from models.residual_actor import ResidualActor
-    actor = ResidualActor(c.hidden, action_dims=6 if c.residual_rotation else 3)
+    actor = ResidualActor(c.hidden, action_dims=c.action_dims)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 
@@ -169,7 +177,7 @@ def make_progress_callback(out: Path, c: TrainConfig, start_wall: float):
                     self.csv_file.flush()
                     self.lams[i] = []
             if self.num_timesteps % self.c.checkpoint_every < self.training_env.num_envs:
-                save_checkpoint(self.model, self.out)
+                save_checkpoint(self.model, self.out, self.c)
             return True
 
         def _on_training_end(self):
@@ -179,11 +187,15 @@ def make_progress_callback(out: Path, c: TrainConfig, start_wall: float):
     return _Callback(out, c, start_wall)
 
 
-def save_checkpoint(model, out: Path):
+def save_checkpoint(model, out: Path, c: TrainConfig):
+    """Model and replay buffer (for --resume), and the actor at this step in
+    the project's weight format (policy_<steps>.pt, for checkpoint selection)."""
+    from models.residual_actor import save_actor
     ck = out / "checkpoints"
     ck.mkdir(parents=True, exist_ok=True)
     model.save(ck / "model.zip")
     model.save_replay_buffer(ck / "replay_buffer.pkl")
+    save_actor(export_actor(model, c), ck / f"policy_{int(model.num_timesteps):06d}.pt")
     write_json(ck / "state.json", {"num_timesteps": int(model.num_timesteps)})
 
 
@@ -200,6 +212,8 @@ def build_parser():
     p.add_argument("--friction", choices=["small", "big"])
     p.add_argument("--start", choices=["table", "above_hole"], help="where episodes start")
     p.add_argument("--horizon", type=int, help="learning steps per episode")
+    p.add_argument("--end-depth", type=float,
+                   help="end a training episode, a success, this deep in the hole (m; 0: full task)")
     p.add_argument("--resume", action="store_true", help="continue from --out/checkpoints")
     p.add_argument("--test", action="store_true", help="smoke run: 100 steps, 1 env, horizon 20")
     return p
@@ -217,13 +231,18 @@ def load_config(args) -> TrainConfig:
                                 checkpoint_every=50, horizon=20, buffer_size=10000)
     for name, value in (("total_steps", args.steps), ("seed", args.seed), ("n_envs", args.envs),
                         ("hole_xy_error", args.hole_xy_error), ("mixer_mode", args.mixer),
-                        ("start", args.start), ("horizon", args.horizon)):
+                        ("start", args.start), ("horizon", args.horizon),
+                        ("end_depth", args.end_depth)):
         if value is not None:
             c = dataclasses.replace(c, **{name: value})
     if args.friction:
         c = dataclasses.replace(c, friction=0.3 if args.friction == "small" else 1.0)
     if c.total_steps < 1 or c.n_envs < 1:
         raise UsageError("--steps and --envs must be >= 1")
+    if c.end_depth < 0:
+        raise UsageError("--end-depth must be >= 0 (m)")
+    if c.action_dims not in (2, 3, 6):
+        raise UsageError(f"action_dims = {c.action_dims}: choose 2, 3 or 6")
     task_config(c)    # validates
     return c
 
@@ -266,7 +285,7 @@ def main_impl(argv=None):
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        save_checkpoint(model, out)
+        save_checkpoint(model, out, c)
         env.close()
     from models.residual_actor import save_actor
     save_actor(export_actor(model, c), out / "policy.pt")

@@ -14,33 +14,43 @@ import numpy as np
 
 from diagrams.episode import PegInHoleEpisode
 from diagrams.peg_in_hole import TaskConfig
-from models.residual_actor import ACTION_SIZE, OBSERVATION_SIZE
+from models.residual_actor import ACTION_DIMS, ACTION_SIZE, OBSERVATION_SIZE
 
 
 class PegInHoleEnv(gym.Env):
     """Observation (10): P_t (m), Q_t (w x y z), P_g (m) in the estimated hole
-    frame; action (6, or 3 without ``residual_rotation``) in [-1, 1], scaled by
+    frame; action (``action_dims``: 2 = dx, dy; 3 = translation; 6 = with
+    rotation; the rest of the 6-D a_l is zero) in [-1, 1], scaled by
     the mixer to 10 mm / pi/50 rad.
     Reward -||P_g|| (true frame), -2 after a slip, minus ``action_penalty``
     times the mean square residual (0 by default: the thesis's reward);
-    terminated on success, truncated at the horizon. ``reset(seed=s)`` is deterministic in s."""
+    terminated on success, truncated at the horizon. ``reset(seed=s)`` is deterministic in s.
+
+    ``end_depth`` > 0 (m) is for training: the episode also ends, counted a
+    success, once the peg is that deep in the hole (true frame), where the
+    mixer leaves the rest of the descent to the nominal policy; no samples are
+    then spent on a descent the residual does not act on."""
 
     metadata = {"render_modes": []}
 
     def __init__(self, config: TaskConfig | None = None, action_penalty: float = 0.0,
-                 residual_rotation: bool = True):
+                 action_dims: int = ACTION_SIZE, end_depth: float = 0.0):
         super().__init__()
         if action_penalty < 0:
             raise ValueError("action_penalty must be >= 0")
+        if end_depth < 0:
+            raise ValueError("end_depth must be >= 0 (m)")
+        if action_dims not in ACTION_DIMS:
+            raise ValueError(f"action_dims must be one of {ACTION_DIMS}")
         self.config = config or TaskConfig()
         self.action_penalty = float(action_penalty)
         self.episode = PegInHoleEpisode(self.config)
+        peg_hole = self.config.compliant.station.peg_hole
+        self._end_height = peg_hole.hole_depth - end_depth if end_depth > 0 else None
+        self._hole_radius = peg_hole.radial_clearance + 0.5e-3     # of the peg axis
         # Positions (m) and quaternion components all lie well within +-2.
         self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
-        # Without residual rotation the learner acts on the translation only
-        # (3-D); the mixer still receives a 6-D a_l, with zero rotation.
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_SIZE if residual_rotation else 3,),
-                                           np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dims,), np.float32)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -54,5 +64,9 @@ class PegInHoleEnv(gym.Env):
             np.concatenate([a, np.zeros(ACTION_SIZE - len(a))]))
         # Optional shaping: a residual costs what it moves (mean square, [-1, 1]).
         reward -= self.action_penalty * float(np.mean(a**2))
+        p = info["p_HP_true"]
+        if (self._end_height is not None and not terminated and p[2] < self._end_height
+                and np.hypot(p[0], p[1]) <= self._hole_radius):
+            terminated, info["success"], truncated = True, True, False
         info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}
         return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info

@@ -13,13 +13,18 @@ import torch
 from torch import nn
 
 FORMAT = "d2a-residual-actor"
-VERSION = 1
+VERSION = 2
 OBSERVATION_SIZE = 10
 ACTION_SIZE = 6
+ACTION_DIMS = (2, 3, 6)      # the leading components of the 6-D a_l that an actor drives
 # Affine normalisation of the thesis's observation (P_t m, Q_t, P_g m):
-# x_n = (x - offset) * scale, so that typical values are of order one.
-OBS_OFFSET = np.array([0, 0, 0, 1, 0, 0, 0, 0, 0, 0], dtype=np.float32)
-OBS_SCALE = np.array([100, 100, 100, 100, 100, 100, 100, 100, 100, 10], dtype=np.float32)
+# x_n = (x - offset) * scale, so that typical values are of order one: P_t and
+# P_g in cm, P_g's height from the block top (0.13 m), where the search happens.
+OBS_OFFSET = np.array([0, 0, 0, 1, 0, 0, 0, 0, 0, 0.13], dtype=np.float32)
+OBS_SCALE = np.full(OBSERVATION_SIZE, 100, dtype=np.float32)
+# Version 1 files (no normalisation stored) used the height in dm from the hole bottom.
+OBS_OFFSET_V1 = np.array([0, 0, 0, 1, 0, 0, 0, 0, 0, 0], dtype=np.float32)
+OBS_SCALE_V1 = np.array([100, 100, 100, 100, 100, 100, 100, 100, 100, 10], dtype=np.float32)
 
 
 class PolicyFileError(ValueError):
@@ -27,10 +32,10 @@ class PolicyFileError(ValueError):
 
 
 class ObservationNormalizer(nn.Module):
-    def __init__(self, history: int = 1):
+    def __init__(self, history: int = 1, offset=OBS_OFFSET, scale=OBS_SCALE):
         super().__init__()
-        self.register_buffer("offset", torch.tensor(np.tile(OBS_OFFSET, history)))
-        self.register_buffer("scale", torch.tensor(np.tile(OBS_SCALE, history)))
+        self.register_buffer("offset", torch.tensor(np.tile(np.float32(offset), history)))
+        self.register_buffer("scale", torch.tensor(np.tile(np.float32(scale), history)))
 
     def forward(self, x):
         return (x - self.offset) * self.scale
@@ -48,13 +53,15 @@ def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 class ResidualActor(nn.Module):
     """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6."""
 
-    def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE):
+    def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE,
+                 obs_offset=OBS_OFFSET, obs_scale=OBS_SCALE):
         super().__init__()
-        if action_dims not in (3, 6):
-            raise ValueError("action_dims must be 3 (translation) or 6 (translation, rotation)")
+        if action_dims not in ACTION_DIMS:
+            raise ValueError("action_dims must be 2 (horizontal translation), 3 (translation) "
+                             "or 6 (translation, rotation)")
         self.hidden, self.history = [int(h) for h in hidden], int(history)
         self.action_dims = int(action_dims)
-        self.normalize = ObservationNormalizer(self.history)
+        self.normalize = ObservationNormalizer(self.history, obs_offset, obs_scale)
         self.mu = make_mlp(OBSERVATION_SIZE * self.history, self.hidden, self.action_dims)
 
     def zero_last_layer(self):
@@ -68,7 +75,7 @@ class ResidualActor(nn.Module):
         return self.mu(self.normalize(x))
 
     def act(self, observation) -> np.ndarray:
-        """The 6-D residual a_l; a translation-only actor gives zero rotation."""
+        """The 6-D residual a_l; the components the actor does not drive are zero."""
         with torch.no_grad():
             x = torch.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(1, -1)
             a = self.forward(x).numpy()[0].astype(float)
@@ -80,6 +87,8 @@ def save_actor(actor: ResidualActor, path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
             "history": actor.history, "action_dims": actor.action_dims,
+            "obs_offset": actor.normalize.offset[:OBSERVATION_SIZE].tolist(),
+            "obs_scale": actor.normalize.scale[:OBSERVATION_SIZE].tolist(),
             "state_dict": {k: v.detach().clone() for k, v in actor.mu.state_dict().items()}}
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(data, tmp)
@@ -97,9 +106,15 @@ def load_actor(path) -> ResidualActor:
         raise PolicyFileError(f"{path}: not a readable policy file ({type(e).__name__})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise PolicyFileError(f"{path}: not a {FORMAT} file")
-    if data.get("version") != VERSION:
-        raise PolicyFileError(f"{path}: version {data.get('version')} is not {VERSION}")
-    actor = ResidualActor(data["hidden"], data.get("history", 1), data.get("action_dims", ACTION_SIZE))
+    version = data.get("version")
+    if version not in (1, VERSION):
+        raise PolicyFileError(f"{path}: version {version} is not 1 or {VERSION}")
+    offset, scale = ((OBS_OFFSET_V1, OBS_SCALE_V1) if version == 1 else
+                     (data.get("obs_offset"), data.get("obs_scale")))
+    if offset is None or scale is None or len(offset) != OBSERVATION_SIZE or len(scale) != OBSERVATION_SIZE:
+        raise PolicyFileError(f"{path}: no valid observation normalisation")
+    actor = ResidualActor(data["hidden"], data.get("history", 1), data.get("action_dims", ACTION_SIZE),
+                          obs_offset=offset, obs_scale=scale)
     try:
         actor.mu.load_state_dict(data["state_dict"])
     except (RuntimeError, KeyError) as e:

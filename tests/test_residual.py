@@ -22,6 +22,21 @@ def test_env_passes_check_env_and_seeded_reset_is_deterministic():
     assert not np.array_equal(a, c)
 
 
+def test_training_env_ends_a_successful_episode_once_inserted():
+    from apps.train_residual import TrainConfig, task_config
+    from diagrams.gym_env import PegInHoleEnv
+    config = task_config(TrainConfig(start="above_hole", hole_xy_error=0.0, horizon=12))
+    env = PegInHoleEnv(config, action_dims=2, end_depth=0.015)
+    env.reset(seed=0)
+    for _ in range(12):
+        _, _, terminated, truncated, info = env.step(np.zeros(2))
+        if terminated or truncated:
+            break
+    assert terminated and info["success"]
+    z = env.episode._observer.p_HP_true(env.episode._observer.GetMyContextFromRoot(env.episode.context))[2]
+    assert 0.13 - 0.025 < z < 0.13 - 0.015       # one 10 mm step past the end depth at most
+
+
 def test_zero_initialised_actor_outputs_exactly_zero():
     actor = ResidualActor([40]).zero_last_layer()
     x = torch.randn(16, 10)
@@ -71,6 +86,27 @@ def test_weight_files_round_trip_and_bad_files_are_refused(tmp_path):
     torch.save(data, tmp_path / "mismatch.pt")
     with pytest.raises(PolicyFileError, match="do not match"):
         load_actor(tmp_path / "mismatch.pt")
+    data = torch.load(tmp_path / "p.pt", weights_only=True)
+    data["version"] = 9
+    torch.save(data, tmp_path / "future.pt")
+    with pytest.raises(PolicyFileError, match="version 9"):
+        load_actor(tmp_path / "future.pt")
+
+
+def test_weight_files_carry_the_observation_normalisation(tmp_path):
+    from models import residual_actor as ra
+    actor = ResidualActor([8], obs_offset=np.arange(10), obs_scale=np.full(10, 3.0))
+    save_actor(actor, tmp_path / "p.pt")
+    loaded = load_actor(tmp_path / "p.pt")
+    np.testing.assert_allclose(loaded.normalize.offset.numpy(), np.arange(10))
+    np.testing.assert_allclose(loaded.normalize.scale.numpy(), 3.0)
+    # A version-1 file (no normalisation stored) gets the version-1 constants.
+    data = torch.load(tmp_path / "p.pt", weights_only=True)
+    data["version"] = 1
+    del data["obs_offset"], data["obs_scale"]
+    torch.save(data, tmp_path / "v1.pt")
+    v1 = load_actor(tmp_path / "v1.pt")
+    np.testing.assert_allclose(v1.normalize.scale.numpy(), ra.OBS_SCALE_V1)
 
 
 def test_insert_refuses_a_corrupt_policy_with_exit_status_2(tmp_path, capsys):
@@ -93,6 +129,10 @@ def test_training_smoke_run_checkpoints_resumes_and_loads(tmp_path):
     assert train_residual.main(["--out", str(run), "--resume", "--steps", "140"]) == 0
     state = json.loads((run / "checkpoints" / "state.json").read_text())
     assert state["num_timesteps"] == 140
+    # The actor of every checkpoint, in the weight format, for checkpoint selection.
+    snapshots = sorted(p.name for p in (run / "checkpoints").glob("policy_*.pt"))
+    assert snapshots == ["policy_000050.pt", "policy_000100.pt", "policy_000140.pt"]
+    assert load_actor(run / "checkpoints" / "policy_000140.pt").action_dims == 2
     rows = (run / "progress.csv").read_text().splitlines()
     assert rows[0].startswith("timesteps") and len(rows) >= 1 + 140 // 20
     assert insert.main(["--policy", f"residual:{run / 'policy.pt'}", "--episodes", "1",
@@ -100,9 +140,10 @@ def test_training_smoke_run_checkpoints_resumes_and_loads(tmp_path):
     assert json.loads((tmp_path / "e.json").read_text())["n_episodes"] == 1
 
 
-def test_translation_only_actor_gives_zero_rotation():
+@pytest.mark.parametrize("dims", [2, 3])
+def test_partial_actor_gives_zero_for_the_components_it_does_not_drive(dims):
     torch.manual_seed(1)
-    actor = ResidualActor([40], action_dims=3)
+    actor = ResidualActor([40], action_dims=dims)
     system = ResidualPolicy(actor)
     ctx = system.CreateDefaultContext()
     obs = np.array([0.001, 0.0, -0.004, 1.0, 0.0, 0.0, 0.0, 0.004, -0.003, 0.13])
@@ -110,8 +151,8 @@ def test_translation_only_actor_gives_zero_rotation():
     a = system.GetOutputPort("a_l").Eval(ctx)
     with torch.no_grad():
         expected = actor(torch.tensor(obs, dtype=torch.float32)[None])[0].numpy()
-    np.testing.assert_allclose(a[:3], expected, rtol=1e-6)
-    np.testing.assert_array_equal(a[3:], 0.0)
+    np.testing.assert_allclose(a[:dims], expected, rtol=1e-6)
+    np.testing.assert_array_equal(a[dims:], 0.0)
 
 
 def test_configs_load_from_yaml(tmp_path):
