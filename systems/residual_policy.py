@@ -10,7 +10,7 @@ from models.residual_actor import OBSERVATION_SIZE, ResidualActor
 
 class ResidualPolicy(LeafSystem):
     """Input ``observations`` (10: P_t m, Q_t, P_g m); output ``a_l`` (6, in
-    [-1, 1]; zero rotation for a translation-only actor), a pure function of
+    [-1, 1]; zero in the components the actor does not drive), a pure function of
     the input through the torch actor: stateless, direct feedthrough."""
 
     def __init__(self, actor: ResidualActor):
