@@ -138,6 +138,15 @@ def test_training_smoke_run_checkpoints_resumes_and_loads(tmp_path):
     assert insert.main(["--policy", f"residual:{run / 'policy.pt'}", "--episodes", "1",
                         "--horizon", "5", "--json", str(tmp_path / "e.json")]) == 0
     assert json.loads((tmp_path / "e.json").read_text())["n_episodes"] == 1
+    # The training curve of the run, as PNG and JSON.
+    from apps import experiments
+    assert experiments.main(["curve", "--run", str(run), "--bin", "50",
+                             "--out", str(tmp_path / "curve.png")]) == 0
+    curve = json.loads((tmp_path / "curve.json").read_text())
+    assert (tmp_path / "curve.png").stat().st_size > 0 and curve["bins"] == [0, 50, 100, 150]
+    assert all(0 <= v <= 1 for v in curve["success"] if v == v)
+    assert experiments.main(["curve", "--run", str(tmp_path / "nothing"), "--out",
+                             str(tmp_path / "x.png")]) == 2
 
 
 @pytest.mark.parametrize("dims", [2, 3])
