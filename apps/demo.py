@@ -1,6 +1,6 @@
 """`make demo`: the scene in Meshcat, a scripted motion over and into the hole,
 an HTML replay, then seeded insertion episodes with the shipped residual policy
-(models/policies/residual.pt) beside the nominal baseline, under an 8 mm
+(models/policies/residual.pt) beside the nominal and spiral baselines, under an 8 mm
 hole-estimate error."""
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def main_impl(argv=None):
     from apps.show_scene import scripted_motion
     meshcat = start_meshcat(args.host)
     scripted_motion(meshcat, 6.0, "thesis", args.record)
-    policies = "nominal" + (f",residual:{SHIPPED}" if SHIPPED.is_file() else "")
+    policies = "nominal,spiral" + (f",residual:{SHIPPED}" if SHIPPED.is_file() else "")
     from apps import insert
     return insert.main(["--policy", policies, "--episodes", str(args.episodes), "--seed", "900000",
                         "--hole-xy-error", "0.008", "--json", "out/demo_insert.json"])
