@@ -9,9 +9,9 @@ bottom; the block top is at ``hole_depth``. Regions:
   III aligned with the opening (any height), or below Pi1 inside the search
       zone: descend by a constant small displacement, also after contact;
       within ``touch_band`` (m below, m above) of the block top the step is
-      ``touch_step`` instead, so that the peg meets the surface gently and a
-      residual can lift the press off it (at lambda = 0.5 it can cancel a
-      10 mm step, not a 20 mm one), then ``descend_step`` again inside the hole.
+      ``touch_step`` instead, so that the peg meets the surface with a light
+      press under which it can still be slid (under a full step's press
+      friction held it), then ``descend_step`` again inside the hole.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ class NominalRegionPolicy(LeafSystem):
     def __init__(self, *, hole_depth: float, plane_height: float = 0.02,
                  align_radius: float = 0.002, search_radius: float = 0.015,
                  step: float = 0.010, descend_step: float = 0.016,
-                 touch_step: float | None = None, touch_band=(0.003, 0.005),
+                 touch_step: float | None = None, touch_band=(0.003, 0.002),
                  block_half_width: float | None = None, peg_radius: float = 0.025):
         super().__init__()
         touch_step = descend_step if touch_step is None else touch_step
