@@ -26,16 +26,21 @@ CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decay
               "small_decayed": ("small", "decayed"), "small_constant": ("small", "constant")}
 
 
-def success_curve(progress_csv: Path, bins: np.ndarray) -> np.ndarray:
-    """Success rate of the episodes ending in each bin of training steps."""
-    rows = list(csv.DictReader(open(progress_csv)))
+def read_progress(progress_csv: Path) -> list[dict]:
+    with open(progress_csv) as f:
+        return list(csv.DictReader(f))
+
+
+def binned_mean(rows: list[dict], column: str, bins: np.ndarray) -> np.ndarray:
+    """Mean of ``column`` over the episodes ending in each bin of training
+    steps (NaN where none ended)."""
     t = np.array([int(r["timesteps"]) for r in rows])
-    s = np.array([int(r["success"]) for r in rows])
+    v = np.array([float(r[column]) for r in rows])
     out = np.full(len(bins) - 1, np.nan)
     for i, (a, b) in enumerate(zip(bins[:-1], bins[1:])):
         m = (t > a) & (t <= b)
         if m.any():
-            out[i] = s[m].mean()
+            out[i] = v[m].mean()
     return out
 
 
@@ -57,7 +62,7 @@ def fig63(args):
                 code = train_residual.main(["--out", str(run), "--steps", str(args.steps)] + extra)
                 if code != 0:
                     return code
-            per_seed.append(success_curve(run / "progress.csv", bins))
+            per_seed.append(binned_mean(read_progress(run / "progress.csv"), "success", bins))
         arr = np.array(per_seed)
         curves[name] = dict(mean=np.nanmean(arr, 0).tolist(), std=np.nanstd(arr, 0).tolist(),
                             per_seed=arr.tolist())
@@ -128,15 +133,13 @@ def curve(args):
     run = Path(args.run)
     if not (run / "progress.csv").is_file():
         raise UsageError(f"{run}: no progress.csv (not a training run folder)")
-    rows = list(csv.DictReader(open(run / "progress.csv")))
+    rows = read_progress(run / "progress.csv")
     if not rows:
         raise UsageError(f"{run}/progress.csv has no episodes yet")
-    t = np.array([int(r["timesteps"]) for r in rows])
-    bins = np.arange(0, t.max() + args.bin, args.bin)
-    success = success_curve(run / "progress.csv", bins)
-    ret = np.array([float(r["episode_return"]) for r in rows])
-    mean_ret = np.array([ret[(t > a) & (t <= b)].mean() if ((t > a) & (t <= b)).any() else np.nan
-                         for a, b in zip(bins[:-1], bins[1:])])
+    last = max(int(r["timesteps"]) for r in rows)
+    bins = np.arange(0, last + args.bin, args.bin)
+    success = binned_mean(rows, "success", bins)
+    mean_ret = binned_mean(rows, "episode_return", bins)
     out = Path(args.out)
     write_json(out.with_suffix(".json"), dict(run=str(run), bins=bins.tolist(),
                                               success=success.tolist(), mean_return=mean_ret.tolist()))

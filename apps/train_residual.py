@@ -241,8 +241,9 @@ def load_config(args) -> TrainConfig:
         raise UsageError("--steps and --envs must be >= 1")
     if c.end_depth < 0:
         raise UsageError("--end-depth must be >= 0 (m)")
-    if c.action_dims not in (2, 3, 6):
-        raise UsageError(f"action_dims = {c.action_dims}: choose 2, 3 or 6")
+    from models.residual_actor import ACTION_DIMS
+    if c.action_dims not in ACTION_DIMS:
+        raise UsageError(f"action_dims = {c.action_dims}: choose one of {ACTION_DIMS}")
     task_config(c)    # validates
     return c
 

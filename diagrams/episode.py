@@ -39,6 +39,10 @@ class PegInHoleEpisode:
     def observation(self) -> np.ndarray:
         return np.array(self._port("observations"))
 
+    def peg_down_in_hole(self, height: float) -> bool:
+        """The observer's test: peg bottom within ``height`` (m) of the hole bottom, in the hole."""
+        return self._observer.down_in_hole(self._observer.GetMyContextFromRoot(self.context), height)
+
     def initial_peg_position(self, rng) -> np.ndarray:
         """p_WP (m): uniform in the config's box, given in the true hole frame."""
         c = self.config

@@ -45,9 +45,8 @@ class PegInHoleEnv(gym.Env):
         self.config = config or TaskConfig()
         self.action_penalty = float(action_penalty)
         self.episode = PegInHoleEpisode(self.config)
-        peg_hole = self.config.compliant.station.peg_hole
-        self._end_height = peg_hole.hole_depth - end_depth if end_depth > 0 else None
-        self._hole_radius = peg_hole.radial_clearance + 0.5e-3     # of the peg axis
+        hole_depth = self.config.compliant.station.peg_hole.hole_depth
+        self._end_height = hole_depth - end_depth if end_depth > 0 else None
         # Positions (m) and quaternion components all lie well within +-2.
         self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dims,), np.float32)
@@ -64,9 +63,8 @@ class PegInHoleEnv(gym.Env):
             np.concatenate([a, np.zeros(ACTION_SIZE - len(a))]))
         # Optional shaping: a residual costs what it moves (mean square, [-1, 1]).
         reward -= self.action_penalty * float(np.mean(a**2))
-        p = info["p_HP_true"]
-        if (self._end_height is not None and not terminated and p[2] < self._end_height
-                and np.hypot(p[0], p[1]) <= self._hole_radius):
+        if (self._end_height is not None and not terminated
+                and self.episode.peg_down_in_hole(self._end_height)):
             terminated, info["success"], truncated = True, True, False
         info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}
         return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info

@@ -85,12 +85,14 @@ class PegHoleObserver(LeafSystem):
         r = SLIP_REWARD if self.slipped(context) else -np.linalg.norm(self.p_HP_true(context))
         output.SetFromVector([r])
 
-    def success(self, context) -> bool:
+    def down_in_hole(self, context, height: float) -> bool:
+        """The peg bottom at most ``height`` (m) above the hole bottom and within
+        ``lateral_tolerance`` of the hole axis (true frame)."""
         p = self.p_HP_true(context)
-        return bool(abs(p[2]) <= self._tol and np.hypot(p[0], p[1]) <= self._lateral)
+        return bool(p[2] <= height and np.hypot(p[0], p[1]) <= self._lateral)
 
     def _CalcSuccess(self, context, output):
-        output.SetFromVector([float(self.success(context))])
+        output.SetFromVector([float(self.down_in_hole(context, self._tol))])
 
     def _CalcSlipped(self, context, output):
         output.SetFromVector([float(self.slipped(context))])
