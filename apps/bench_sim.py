@@ -2,6 +2,17 @@
 hydroelastic contact + impedance controller + sub-stepper, 1 ms step, one core).
 
     python -m apps.bench_sim --json bench_sim.json
+    python -m apps.bench_sim --profile          # where each tick's time goes
+    python -m apps.bench_sim --top-contact hydroelastic --wall-contact hydroelastic
+
+Each case reports rtf (simulated per wall-clock second), rtf_cpu (per CPU
+second of this process: on a loaded machine the wall clock also counts the
+time other processes hold the core) and ms_per_step (wall ms per 1 ms tick).
+With --profile, each case also reports its mean per-tick time (ms) in the
+Python controller (kinematics, law), the sub-stepper, the contact query
+(SceneGraph, timed on its own at states sampled during the run) and the rest
+(multibody dynamics and the SAP contact solve, by subtraction); the Python
+systems are timed by wrapping their methods, which adds a little overhead.
 """
 
 from __future__ import annotations
@@ -12,10 +23,11 @@ import time
 
 import numpy as np
 
+from apps import step_profile
 from apps.common import ArgumentParser, checked, float_in, prepare_output, run_main, write_json
 
 
-def _scenario(config, p_HP, seconds, action):
+def _scenario(config, p_HP, seconds, action, profile=None):
     from pydrake.math import RigidTransform
     from pydrake.systems.analysis import Simulator
     from diagrams.compliant import MakeCompliantStation, ResetCompliant
@@ -34,17 +46,45 @@ def _scenario(config, p_HP, seconds, action):
     diagram.GetInputPort("action").FixValue(ctx, np.zeros(6))
     sim.Initialize()
     sim.AdvanceTo(0.05)                       # settle
-    t0, wall0 = ctx.get_time(), time.perf_counter()
-    k = 0
+    if profile is not None:
+        profile.clear()                       # count the measured ticks only
+    t0, wall0, cpu0 = ctx.get_time(), time.perf_counter(), time.process_time()
+    k, query_s, paused_s = 0, [], 0.0
     while ctx.get_time() < t0 + seconds:
         diagram.GetInputPort("action").FixValue(ctx, action(k))
         sim.AdvanceTo(ctx.get_time() + 0.13)
         k += 1
-    wall = time.perf_counter() - wall0
+        if profile is not None:         # not counted in the wall time
+            pause, cpu_pause = time.perf_counter(), time.process_time()
+            query_s.append(step_profile.contact_query_seconds(stack.station.scene_graph, ctx))
+            paused_s += time.perf_counter() - pause
+            cpu0 += time.process_time() - cpu_pause
+    wall = time.perf_counter() - wall0 - paused_s
+    cpu = time.process_time() - cpu0
     sim_s = ctx.get_time() - t0
+    ticks = sim_s / config.plant_config.time_step
     cr = diagram.GetOutputPort("contact_results").Eval(ctx)
-    return dict(rtf=sim_s / wall, ms_per_step=1000 * wall / (sim_s / config.plant_config.time_step),
-                contacts=cr.num_hydroelastic_contacts() + cr.num_point_pair_contacts())
+    # rtf_cpu: per CPU second of this process, less sensitive to a shared machine
+    out = dict(rtf=sim_s / wall, rtf_cpu=sim_s / cpu, ms_per_step=1000 * wall / ticks,
+               contacts=cr.num_hydroelastic_contacts() + cr.num_point_pair_contacts())
+    if profile is not None:
+        out["ms_contact_query"] = 1000 * float(np.mean(query_s))
+        out["ticks"] = int(round(ticks))
+    return out
+
+
+def _profiled_scenario(config, p_HP, seconds, action):
+    """_scenario, with per-tick shares (ms) of the Python systems, the contact
+    query and the rest (dynamics + SAP solve)."""
+    with step_profile.timed_methods(step_profile.python_targets()) as totals:
+        out = _scenario(config, p_HP, seconds, action, profile=totals)
+    ticks = out.pop("ticks")
+    python_ms = 0.0
+    for label, s in totals.items():
+        out[f"ms_{label}"] = 1000 * s / ticks
+        python_ms += out[f"ms_{label}"]
+    out["ms_dynamics_and_solver"] = out["ms_per_step"] - python_ms - out["ms_contact_query"]
+    return out
 
 
 def main_impl(argv=None):
@@ -55,6 +95,10 @@ def main_impl(argv=None):
     p.add_argument("--preset", default="thesis")
     p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the hole's walls (default: point, see README)")
+    p.add_argument("--top-contact", default=None, choices=["hydroelastic", "point"],
+                   help="contact model of the block's top surface (default: the PegHoleScene default)")
+    p.add_argument("--profile", action="store_true",
+                   help="also report where each tick's time goes (ms per tick)")
     p.add_argument("--json", metavar="PATH")
     args = p.parse_args(argv)
     prepare_output(args.json, "--json", suffixes=(".json",))
@@ -62,7 +106,8 @@ def main_impl(argv=None):
     from diagrams.station import MakeStation
     from models.scenes.peg_hole import MeasureEffectiveRadialClearance, peg_hole_preset
     checked("--preset", peg_hole_preset, args.preset)
-    extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
+    extra = {k: v for k, v in (("wall_contact", args.wall_contact),
+                               ("top_contact", args.top_contact)) if v is not None}
     config = Scenario(scene=peg_hole_preset(args.preset, **extra))
     c = config.scene
     zero = lambda k: np.zeros(6)
@@ -77,7 +122,8 @@ def main_impl(argv=None):
     cases = {}
     try:
         for name, (p_HP, action) in scenarios.items():
-            cases[name] = _scenario(config, p_HP, args.seconds, action)
+            run = _profiled_scenario if args.profile else _scenario
+            cases[name] = run(config, p_HP, args.seconds, action)
     except KeyboardInterrupt:   # write the scenarios that finished, then exit 130
         if args.json:
             write_json(args.json, dict(preset=args.preset, interrupted=True, seconds=args.seconds,
@@ -88,13 +134,13 @@ def main_impl(argv=None):
     from importlib.metadata import version
     out = dict(drake_version=version("drake"),
                time_step_s=config.plant_config.time_step, preset=args.preset,
-               wall_contact=c.wall_contact,
+               wall_contact=c.wall_contact, top_contact=c.top_contact,
                nominal_radial_clearance_m=c.radial_clearance,
                effective_radial_clearance_m=lo, effective_radial_clearance_max_m=hi)
     for name, r in cases.items():
-        out[f"rtf_{name}"] = r["rtf"]
-        out[f"ms_per_step_{name}"] = r["ms_per_step"]
-        out[f"contacts_{name}"] = r["contacts"]
+        out[f"rtf_{name}"] = r.pop("rtf")
+        for key, value in r.items():
+            out[f"{key}_{name}"] = value
     out["interrupted"] = False
     for k, v in out.items():
         print(f"{k:36s} {v:.4g}" if isinstance(v, float) else f"{k:36s} {v}")
