@@ -8,7 +8,7 @@ from diagrams.compliant import MakeCompliantStation, ResetCompliant
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME, MakeControllerPlant, MakeStation
 from systems.control.cartesian_impedance_controller import (CartesianImpedanceController,
-                                                    rotation_error)
+                                                    rotation_error, rotation_vector)
 
 
 def _controller_plant():
@@ -103,6 +103,23 @@ def test_shortest_path_rotation_error():
     np.testing.assert_allclose(rotation_error(R, RotationMatrix()), [0, 0, 3.0], atol=1e-12)
     R = RotationMatrix(RollPitchYaw(0, 0, -3.0))
     np.testing.assert_allclose(rotation_error(RotationMatrix(), R), [0, 0, 3.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("axis", [[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, -2, 0.5]])
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, 2.0, np.pi - 1e-6, np.pi])
+def test_rotation_vector_matches_the_axis_angle(axis, angle):
+    """Every branch of the quaternion extraction (trace largest, each diagonal
+    entry largest near pi) gives angle * axis, the angle in [0, pi]."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+    u = np.asarray(axis, float) / np.linalg.norm(axis)
+    R = RotationMatrix(AngleAxis(angle, u)).matrix()
+    got = rotation_vector(R)
+    if np.isclose(angle, np.pi):          # +-pi u are the same rotation
+        assert np.isclose(np.linalg.norm(got), np.pi, atol=1e-6)
+        np.testing.assert_allclose(np.abs(got), np.pi * np.abs(u), atol=1e-6)
+    else:
+        np.testing.assert_allclose(got, angle * u, atol=1e-9)
 
 
 def test_saturation_and_rate_limit_for_huge_errors(plant):

@@ -15,6 +15,7 @@ memory is the previous command that the rate limit needs.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -25,16 +26,42 @@ from models.panda import ARM_EFFORT_LIMITS
 DIAGNOSTICS_SIZE = 6 + 7 + 7 + 1   # pose error, tau_desired, saturated, |tau| max
 
 
-def rotation_error(R_des, R) -> np.ndarray:
-    """Rotation vector (rad, world frame) of R_des R^T along the shortest path."""
-    q = (R_des @ R.inverse()).ToQuaternion()
-    w, v = q.w(), np.array([q.x(), q.y(), q.z()])
-    if w < 0:
+def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A^-1 b for a symmetric positive definite A, by LAPACK's Cholesky solve
+    (a tenth of numpy.linalg.solve's call overhead on these small matrices);
+    numpy's LU solve where the factorization fails (A not positive definite)."""
+    _, x, info = lapack.dposv(A, b)
+    return x if info == 0 else np.linalg.solve(A, b)
+
+
+def rotation_vector(R_err: np.ndarray) -> np.ndarray:
+    """Rotation vector (rad) of the rotation matrix ``R_err`` (3 x 3), angle
+    in [0, pi], from its unit quaternion (Shepperd's branch choice)."""
+    t = R_err[0, 0] + R_err[1, 1] + R_err[2, 2]
+    if t > max(R_err[0, 0], R_err[1, 1], R_err[2, 2]):
+        w = 0.5 * np.sqrt(1.0 + t)
+        v = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
+                      R_err[1, 0] - R_err[0, 1]]) / (4.0 * w)
+    else:
+        i = int(np.argmax(np.diag(R_err)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        v = np.empty(3)
+        v[i] = 0.5 * np.sqrt(1.0 + R_err[i, i] - R_err[j, j] - R_err[k, k])
+        v[j] = (R_err[j, i] + R_err[i, j]) / (4.0 * v[i])
+        v[k] = (R_err[k, i] + R_err[i, k]) / (4.0 * v[i])
+        w = (R_err[k, j] - R_err[j, k]) / (4.0 * v[i])
+    if w < 0:                                  # the shortest path
         w, v = -w, -v
-    s = np.linalg.norm(v)
+    s = np.sqrt(v @ v)
     if s < 1e-12:
         return 2.0 * v
-    return 2.0 * np.arctan2(s, w) * v / s
+    return (2.0 * np.arctan2(s, w) / s) * v
+
+
+def rotation_error(R_des, R) -> np.ndarray:
+    """Rotation vector (rad, world frame) of R_des R^T along the shortest path
+    (RotationMatrix arguments)."""
+    return rotation_vector(R_des.matrix() @ R.matrix().T)
 
 
 def pose_error(X_des: RigidTransform, X: RigidTransform) -> np.ndarray:
@@ -44,12 +71,19 @@ def pose_error(X_des: RigidTransform, X: RigidTransform) -> np.ndarray:
 
 
 class _Scratch:
-    """Per-context controller-plant context and the kinematics computed in it."""
+    """Per-context controller-plant context and the kinematics computed in it:
+    X_WC, its rotation R_WC (3 x 3) and position p_WC, the spatial Jacobian J
+    (6 x 7, world frame), M^-1 J^T (7 x 6), the operational-space inverse
+    inertia J M^-1 J^T (6 x 6), the generalized gravity force tau_g (7) and,
+    with Coriolis compensation, the bias term C(q, v) v (7)."""
     def __init__(self, plant_context):
         self.plant_context = plant_context
         self.X_WC = None
+        self.R_WC = None
+        self.p_WC = None
         self.J = None
-        self.M = None
+        self.M_inv_JT = None
+        self.Lambda_inv = None
         self.tau_g = None
         self.bias = None
 
@@ -133,9 +167,11 @@ class CartesianImpedanceController(LeafSystem):
         pc = s.plant_context
         self._plant.SetPositionsAndVelocities(pc, x)
         s.X_WC = self._frame.CalcPoseInWorld(pc)
+        s.R_WC, s.p_WC = s.X_WC.rotation().matrix(), s.X_WC.translation()
         s.J = self._plant.CalcJacobianSpatialVelocity(
             pc, JacobianWrtVariable.kV, self._frame, [0, 0, 0], self._world, self._world)
-        s.M = self._plant.CalcMassMatrix(pc)
+        s.M_inv_JT = solve_spd(self._plant.CalcMassMatrix(pc), s.J.T)
+        s.Lambda_inv = s.J @ s.M_inv_JT
         s.tau_g = self._plant.CalcGravityGeneralizedForces(pc)
         s.bias = self._plant.CalcBiasTerm(pc) if self._coriolis else None
 
@@ -145,21 +181,24 @@ class CartesianImpedanceController(LeafSystem):
         x = self._state_port.Eval(context)
         q, v = x[:7], x[7:]
         X_des = self._X_des_port.Eval(context)
-        V_des = (self._V_des_port.Eval(context) if self._V_des_port.HasValue(context)
-                 else np.zeros(6))
-        e = pose_error(X_des, s.X_WC)
         J = s.J
-        xdd = self._S @ e + self._D @ (V_des - J @ v)
-        M_inv_JT = np.linalg.solve(s.M, J.T)                  # M^-1 J^T (7 x 6)
-        Lambda = np.linalg.inv(J @ M_inv_JT)                  # M_x
-        tau = J.T @ (Lambda @ xdd) - s.tau_g
+        V_err = -(J @ v)
+        if self._V_des_port.HasValue(context):
+            V_err += self._V_des_port.Eval(context)
+        e = np.empty(6)
+        e[:3] = rotation_vector(X_des.rotation().matrix() @ s.R_WC.T)
+        e[3:] = X_des.translation() - s.p_WC
+        xdd = self._S @ e + self._D @ V_err
+        tau = -s.tau_g
         if self._coriolis:
             tau = tau + s.bias
         if self._k_null > 0:
-            # N^T tau0 = tau0 - J^T Jbar^T tau0, Jbar^T = Lambda J M^-1.
+            # N^T tau0 = tau0 - J^T Jbar^T tau0, Jbar^T = M_x J M^-1: so
+            # J^T M_x xdd + N^T tau0 = J^T M_x (xdd - J M^-1 tau0) + tau0.
             tau0 = self._k_null * (self._q_nominal - q) - self._d_null * v
-            tau = tau + tau0 - J.T @ (Lambda @ (M_inv_JT.T @ tau0))
-        return tau
+            xdd = xdd - s.M_inv_JT.T @ tau0
+            tau = tau + tau0
+        return tau + J.T @ solve_spd(s.Lambda_inv, xdd)
 
     def limit(self, tau_desired, tau_previous) -> np.ndarray:
         """Saturate to the effort limits, then slew-limit from the previous."""

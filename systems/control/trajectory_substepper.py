@@ -72,15 +72,18 @@ def _vector_to_pose(x) -> RigidTransform:
 
 def _slerp(q0, q1, s) -> np.ndarray:
     """Unit-quaternion slerp (w x y z) along the shortest path."""
-    d = float(np.dot(q0, q1))
+    if s <= 0.0 or s >= 1.0:                  # the ends: no trigonometry
+        q = q0 if s <= 0.0 else q1
+        return q / math.sqrt(q @ q)
+    d = float(q0 @ q1)
     if d < 0:
         q1, d = -q1, -d
     if d > 1.0 - 1e-12:
         q = q0 + s * (q1 - q0)
     else:
-        th = np.arccos(d)
-        q = (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)
-    return q / np.linalg.norm(q)
+        th = math.acos(d)
+        q = (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
+    return q / math.sqrt(q @ q)
 
 
 def _plan_vector(X_start, X_goal, n, tick, count) -> np.ndarray:
