@@ -42,6 +42,8 @@ def build_parser():
                    help="lambda in region III (region mode) or everywhere (constant mode)")
     p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the hole's walls (default: the PegHoleScene default)")
+    p.add_argument("--top-contact", default=None, choices=["hydroelastic", "point"],
+                   help="contact model of the block's top surface (default: the PegHoleScene default)")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -81,7 +83,8 @@ def make_task_config(args):
     mixer = dataclasses.replace(config.mixer, mode=args.mixer)
     if args.lam is not None:
         mixer.lam = args.lam
-    extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
+    extra = {k: v for k, v in (("wall_contact", args.wall_contact),
+                               ("top_contact", args.top_contact)) if v is not None}
     scene = peg_hole_preset(args.preset, friction=0.3 if args.friction == "small" else 1.0, **extra)
     return checked("--hole-xy-error/--horizon/--lam", lambda: dataclasses.replace(
         config, hole_xy_error=args.hole_xy_error, horizon=args.horizon, mixer=mixer,
@@ -99,7 +102,8 @@ def run_policy(args, name, meshcat=None):
     if not records:
         raise KeyboardInterrupt
     return dict(policy=name, preset=args.preset, friction=args.friction,
-                wall_contact=config.scene.wall_contact, hole_xy_error=args.hole_xy_error,
+                wall_contact=config.scene.wall_contact, top_contact=config.scene.top_contact,
+                hole_xy_error=args.hole_xy_error,
                 seed=args.seed, **summarize(records, interrupted))
 
 

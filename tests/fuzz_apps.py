@@ -433,7 +433,9 @@ def cases() -> list:
     C += _unwritable("show_scene", [], "--record", ".html")
     C += _numbers("bench_sim", [], "--seconds", ["0", "-1", "inf", "x"])
     C += [Case("bench_sim", ["--preset", "loose"], "--preset", "--preset loose"),
-          Case("bench_sim", ["--wall-contact", "foo"], "--wall-contact", "--wall-contact foo")]
+          Case("bench_sim", ["--wall-contact", "foo"], "--wall-contact", "--wall-contact foo"),
+          Case("bench_sim", ["--top-contact", "foo"], "--top-contact", "--top-contact foo"),
+          Case("bench_sim", ["--profile", "yes"], "unrecognized", "--profile takes no value")]
     C += _unwritable("bench_sim", [], "--json", ".json")
     # ---- run_task (the task runner), insert, export_diagram
     T = ["pick_and_place", "--episodes", "1"]
@@ -465,6 +467,7 @@ def cases() -> list:
           Case("insert", ["--policy", "residual:{in}/nohidden.pt"], "nohidden.pt",
                "--policy without hidden"),
           Case("insert", ["--preset", "loose"], "--preset", "--preset loose"),
+          Case("insert", ["--top-contact", "soft"], "--top-contact", "--top-contact soft"),
           Case("insert", ["--scenario", "{in}/scn_tag.yaml"], "Glue", "--scenario bad tag"),
           Case("insert", ["--policy", "nominal,spiral", "--record", "{out}/r.html"], "--record",
                "--record two policies")]

@@ -59,6 +59,10 @@ class PegHoleScene:
     # boxes, measured); the block's frame (its top surface), the table and the
     # floor stay rigid hydroelastic. "hydroelastic": every block box is.
     wall_contact: str = "point"
+    # The block's top surface (its frame boxes) and floor: "hydroelastic"
+    # (rigid hydroelastic against the compliant peg, a pressure patch) or
+    # "point" (point contact against the peg's collision cylinder).
+    top_contact: str = "hydroelastic"
     point_stiffness: float = 1e7
     block_xy: list[float] = field(default_factory=lambda: [0.55, 0.0])
 
@@ -98,6 +102,8 @@ class PegHoleScene:
              "hole_facets", "must be an integer >= 16")
         need(len(self.block_xy) == 2, "block_xy", "must be [x, y]")
         need(self.wall_contact in ("hydroelastic", "point"), "wall_contact",
+             "must be hydroelastic or point")
+        need(self.top_contact in ("hydroelastic", "point"), "top_contact",
              "must be hydroelastic or point")
         need(self.point_stiffness > 0, "point_stiffness", "must be positive (N/m)")
         return self
@@ -230,7 +236,8 @@ def AddPegHoleScene(plant, config: PegHoleScene) -> SceneHandles:
     for name, size, (R, p) in block_boxes(c):
         X = X_WBk @ RigidTransform(RotationMatrix(np.asarray(R)), np.asarray(p))
         is_wall = not name.startswith(("frame", "floor"))
-        props = point if (is_wall and c.wall_contact == "point") else rigid
+        mode = c.wall_contact if is_wall else c.top_contact
+        props = point if mode == "point" else rigid
         plant.RegisterCollisionGeometry(world, X, Box(*size), f"block_{name}", props)
         plant.RegisterVisualGeometry(world, X, Box(*size), f"block_{name}",
                                      np.array([0.2, 0.4, 0.8, 1.0]))
