@@ -3,8 +3,8 @@
     python -m apps.experiments fig63 --seeds 10 --steps 20000 --out runs/fig63
         Figure 6.3: success rate over training for big friction + constant
         lambda, big + decayed, small + decayed, small + constant (mean +- std
-        over seeds). Trains one TD3 run per condition and seed with
-        apps.train_residual (resumable: finished runs are reused).
+        over seeds). Trains one TD3 run per condition and seed (training.train;
+        the same command again skips finished runs and resumes the others).
     python -m apps.experiments fig64 --policy models/policies/residual.pt --out runs/fig64
         Figure 6.4: a_n and a_l per learning step in one successful episode.
     python -m apps.experiments curve --run runs/residual --out runs/residual/curve.png
@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from apps import td3_checkpoint
-from apps.common import (ArgumentParser, UsageError, input_file, int_in, length_m, positive_int, prepare_output,
+from apps.common import (ArgumentParser, UsageError, checked, input_file, int_in, length_m, positive_int, prepare_output,
                          run_main, save_figure, seed, write_json)
 
 CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decayed"),
@@ -31,7 +31,7 @@ CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decay
 def read_progress(progress_csv: Path) -> list[dict]:
     """The episodes of a run's progress.csv, checked: our header, numbers in every row
     (UsageError naming the file and line otherwise)."""
-    from apps.train_residual import PROGRESS_HEADER
+    from training.train import PROGRESS_HEADER
     try:
         with open(progress_csv, encoding="utf-8", newline="") as f:
             rows = list(csv.reader(f))
@@ -66,36 +66,75 @@ def binned_mean(rows: list[dict], column: str, bins: np.ndarray) -> np.ndarray:
     return out
 
 
+def fig63_spec(args):
+    """The sweep of figure 6.3: four conditions times --seeds repetitions, their seeds
+    derived from --sweep-seed (training.sweep)."""
+    from training.config import STARTS, TrainConfig, replace
+    from training.sweep import SweepSpec
+    from apps.train_residual import FRICTIONS
+    base = replace(TrainConfig(), **{"td3.total_steps": args.steps, "td3.n_envs": args.envs,
+                                     "task.horizon": args.horizon, "env.end_depth": args.end_depth,
+                                     "task.hole_xy_error": args.hole_xy_error})
+    base.task = STARTS[args.start](base.task)
+    conditions = {name: {"task.scenario.scene.friction": FRICTIONS[friction], "task.mixer.mode": mixer}
+                  for name, (friction, mixer) in CONDITIONS.items()}
+    return SweepSpec(seed=args.sweep_seed, seeds=args.seeds, base=base, conditions=conditions)
+
+
+def check_trials(out: Path, spec_trials) -> dict:
+    """Every trial folder's status (new, started, finished), read and checked before any
+    training starts (UsageError naming the file of a folder that is not ours)."""
+    from training.checkpoint import CheckpointError
+    from training.train import run_status
+    status = {}
+    for t in spec_trials:
+        try:
+            status[t.name] = run_status(out / t.name, t.config)
+        except (ValueError, CheckpointError) as e:
+            raise UsageError(" ".join(str(e).split())) from None
+    return status
+
+
+def run_trials(out: Path, spec_trials, status: dict) -> None:
+    """Train the trials that are not finished yet (serially, in this process); tqdm over
+    trials. Ctrl-C: the running trial checkpoints, KeyboardInterrupt goes on."""
+    from tqdm import tqdm
+    from training.train import train
+    todo = [t for t in spec_trials if status[t.name] != "finished"]
+    bar = tqdm(total=len(spec_trials), initial=len(spec_trials) - len(todo), unit="trial",
+               desc="trials", file=sys.stderr)
+    try:
+        for t in todo:
+            train(t.config, out / t.name, progress=False)
+            bar.update(1)
+    finally:
+        bar.close()
+
+
 def fig63(args):
-    from apps import train_residual
+    from training.sweep import trial_seeds, trials
     out = prepare_output(args.out, "--out", kind="dir")
+    spec_trials = checked("fig63", trials, fig63_spec(args))
+    status = check_trials(out, spec_trials)
     bins = np.linspace(0, args.steps, args.bins + 1)
+    for t in spec_trials:        # the finished runs' progress files are checked before any work
+        if status[t.name] == "finished":
+            read_progress(out / t.name / "progress.csv")
+    try:
+        run_trials(out, spec_trials, status)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished trials are kept under {out}; run the same command again "
+              "to resume the others", file=sys.stderr)
+        raise
     curves = {}
-    for name, (friction, mixer) in CONDITIONS.items():
-        per_seed = []
-        for seed in range(args.seeds):
-            run = out / name / f"seed{seed}"
-            if not (run / "policy.pt").is_file():
-                started = td3_checkpoint.exists(run / "checkpoints") or any(
-                    (run / "checkpoints" / legacy).exists() for legacy in td3_checkpoint.LEGACY)
-                extra = ["--resume"] if started else [
-                    "--seed", str(seed), "--friction", friction, "--mixer", mixer,
-                    "--start", args.start, "--horizon", str(args.horizon),
-                    "--end-depth", str(args.end_depth),
-                    "--hole-xy-error", str(args.hole_xy_error), "--envs", str(args.envs)]
-                code = train_residual.main(["--out", str(run), "--steps", str(args.steps)] + extra)
-                if code == 130:   # Ctrl-C: that run checkpointed; write the conditions done
-                    write_json(out / "fig63.json", dict(bins=bins.tolist(), seeds=args.seeds, steps=args.steps,
-                                                        curves=curves, interrupted=True))
-                    print(f"interrupted: {len(curves)} finished condition(s) in {out / 'fig63.json'}; "
-                          "run the same command again to resume", file=sys.stderr)
-                if code != 0:
-                    return code
-            per_seed.append(binned_mean(read_progress(run / "progress.csv"), "success", bins))
+    for name in CONDITIONS:
+        per_seed = [binned_mean(read_progress(out / t.name / "progress.csv"), "success", bins)
+                    for t in spec_trials if t.name.split("/")[0] == name]
         arr = np.array(per_seed)
         curves[name] = dict(mean=np.nanmean(arr, 0).tolist(), std=np.nanstd(arr, 0).tolist(),
                             per_seed=arr.tolist())
-    result = dict(bins=bins.tolist(), seeds=args.seeds, steps=args.steps, curves=curves, interrupted=False)
+    result = dict(bins=bins.tolist(), seeds=args.seeds, sweep_seed=args.sweep_seed, steps=args.steps,
+                  trial_seeds=trial_seeds(args.sweep_seed, args.seeds), curves=curves)
     write_json(out / "fig63.json", result)
     import matplotlib
     matplotlib.use("Agg")
@@ -118,9 +157,9 @@ def fig64(args):
     from apps.insert import load_residual
     from diagrams.baselines import NominalPolicy
     from diagrams.episode import TaskEpisode, run_episode
-    from apps.train_residual import TrainConfig, task_config
+    from training.config import TrainConfig
     actor = load_residual(f"residual:{args.policy}")
-    config = task_config(TrainConfig(hole_xy_error=args.hole_xy_error, horizon=60))
+    config = dataclasses.replace(TrainConfig().task, hole_xy_error=args.hole_xy_error, horizon=60)
     episode = TaskEpisode("peg_in_hole", config, residual_actor=actor)
     for seed in range(args.seed, args.seed + args.tries):
         log = []
@@ -193,7 +232,9 @@ def main_impl(argv=None):
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="which", required=True)
     a = sub.add_parser("fig63", help="success rate over training, four conditions")
-    a.add_argument("--seeds", type=int_in(1, 100), default=3)
+    a.add_argument("--seeds", type=int_in(1, 100), default=3, help="repetitions per condition")
+    a.add_argument("--sweep-seed", type=seed, default=0,
+                   help="the seed from which every run's seed is derived (training.sweep)")
     a.add_argument("--steps", type=positive_int, default=5000)
     a.add_argument("--bins", type=int_in(1, 10000), default=10)
     a.add_argument("--envs", type=int_in(1, 64), default=2)

@@ -187,13 +187,19 @@ def make_inputs(d: Path) -> Path:
     (d / "model_pickle.npz").write_bytes(evil)
     (d / "model.json").write_text("{}")
     # train_residual configs
-    for name, body in {"unknown": "batch_sise: 3\n", "broken": "batch_size: [1\n", "bs0": "batch_size: 0\n",
-                       "hidden": "hidden: 5\n", "lr": "learning_rate: -1.0\n", "gamma": "gamma: 2.0\n",
-                       "preset": "preset: loose\n", "dims": "action_dims: 4\n", "list": "- 1\n- 2\n",
-                       "str": "total_steps: many\n", "nanlr": "learning_rate: .nan\n",
-                       "bigbatch": "batch_size: 20000\n", "hxy": "hole_xy_error: 10.0\n",
-                       "wall": "wall_contact: soft\n", "bool": "seed: true\n", "huge": "learning_rate: 1e400\n",
-                       "scalar": "42\n", "nested": "hidden: [[40]]\n", "negsteps": "total_steps: -3\n"}.items():
+    # train_residual configs (training.config.TrainConfig: seed, td3, env, task)
+    scene = "task:\n  scenario:\n    scene: !PegHoleScene\n      "
+    for name, body in {"unknown": "td3:\n  batch_sise: 3\n", "broken": "td3:\n  batch_size: [1\n",
+                       "bs0": "td3:\n  batch_size: 0\n", "hidden": "td3:\n  hidden: 5\n",
+                       "lr": "td3:\n  learning_rate: -1.0\n", "gamma": "td3:\n  gamma: 2.0\n",
+                       "preset": scene + "hole_diameter: 0.01\n", "dims": "env:\n  action_dims: 4\n",
+                       "list": "- 1\n- 2\n", "str": "td3:\n  total_steps: many\n",
+                       "nanlr": "td3:\n  learning_rate: .nan\n", "bigbatch": "td3:\n  batch_size: 20000\n",
+                       "hxy": "task:\n  hole_xy_error: 10.0\n", "wall": scene + "wall_contact: soft\n",
+                       "bool": "seed: true\n", "huge": "td3:\n  learning_rate: 1e400\n", "scalar": "42\n",
+                       "nested": "td3:\n  hidden: [[40]]\n", "negsteps": "td3:\n  total_steps: -3\n",
+                       "flat": "batch_size: 3\n", "deep": "env:\n  end_depth: 0.5\n",
+                       "tag": "task:\n  scenario:\n    scene: !PickPlaceScene {}\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "binary.yaml").write_bytes(evil)
     # task scenarios (apps.run_task, insert, export_diagram)
@@ -205,11 +211,14 @@ def make_inputs(d: Path) -> Path:
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
     run = d / "evilrun"
-    for rel in ("train_config.json", "progress.csv", "card.json", "policy.pt", "checkpoints/state.json",
+    for rel in ("config.yaml", "progress.csv", "result.json", "policy.pt", "checkpoints/state.json",
                 "checkpoints/policy.pt", "checkpoints/optimizers.pt", "checkpoints/replay_buffer.npz",
                 "checkpoints/model.zip", "checkpoints/replay_buffer.pkl"):
         (run / rel).parent.mkdir(parents=True, exist_ok=True)
         (run / rel).write_bytes(evil)
+    (d / "otherrun").mkdir()
+    from training.config import TrainConfig, dump_train_config
+    (d / "otherrun" / "config.yaml").write_text(dump_train_config(TrainConfig(seed=12345)))
     fig = d / "evilfig63" / "big_constant" / "seed0"
     fig.mkdir(parents=True)
     for rel in ("progress.csv", "policy.pt"):
@@ -365,32 +374,36 @@ def cases() -> list:
     C += [Case("train_residual", R + ["--mixer", "foo"], "--mixer", "--mixer foo"),
           Case("train_residual", R + ["--config", "{in}/none.yaml"], "none.yaml", "--config missing")]
     for name, culprit in (("unknown", "batch_sise"), ("broken", "YAML"), ("bs0", "batch_size"), ("hidden", "hidden"),
-                          ("lr", "learning_rate"), ("gamma", "gamma"), ("preset", "loose"),
+                          ("lr", "learning_rate"), ("gamma", "gamma"), ("preset", "hole_diameter"),
                           ("dims", "action_dims"), ("list", "mapping"), ("str", "total_steps"),
                           ("nanlr", "learning_rate"), ("bigbatch", "batch_size"), ("hxy", "hole_xy_error"),
                           ("wall", "wall_contact"), ("bool", "seed"), ("binary", "binary.yaml"),
                           ("huge", "learning_rate"), ("scalar", "mapping"), ("nested", "hidden"),
-                          ("negsteps", "total_steps")):
+                          ("negsteps", "total_steps"), ("flat", "batch_size"), ("deep", "end_depth"),
+                          ("tag", "PegHoleScene")):
         C.append(Case("train_residual", R + ["--config", "{in}/" + name + ".yaml"], culprit, f"--config {name}.yaml"))
     C += [Case("train_residual", ["--out", "{in}/afile", "--test"], "--out", "--out is a file"),
           Case("train_residual", ["--out", "/proc/d2a/run", "--test"], "--out", "--out in /proc"),
-          Case("train_residual", ["--out", "{in}/evilrun", "--resume"], "train_config.json",
+          Case("train_residual", ["--out", "{in}/evilrun", "--resume"], "config.yaml",
                "--resume a run folder of pickles"),
-          Case("train_residual", ["--out", "{in}/emptyfolder", "--resume"], "train_config.json",
+          Case("train_residual", ["--out", "{in}/emptyfolder", "--resume"], "config.yaml",
                "--resume an empty folder"),
           Case("train_residual", ["--out", "{out}/none", "--resume"], "--out", "--resume a missing folder"),
-          Case("train_residual", ["--out", "{in}/evilrun", "--test"], "already has a run", "--out holds a run")]
+          Case("train_residual", ["--out", "{in}/evilrun", "--test"], "config.yaml", "--out holds a foreign run"),
+          Case("train_residual", ["--out", "{in}/otherrun", "--test"], "another config",
+               "--out holds a run of another config")]
     # ---- experiments
     F = ["fig63", "--out", "{out}/f"]
     C += _numbers("experiments", F, "--seeds", ["0", "-1"])
+    C += _numbers("experiments", F, "--sweep-seed", ["-1", "x", "4294967296"])
     C += _numbers("experiments", F, "--steps", ["0", "x"])
     C += _numbers("experiments", F, "--bins", ["0"])
     C += _numbers("experiments", F, "--envs", ["0"])
     C += _numbers("experiments", F, "--end-depth", ["-1"])
     C += _numbers("experiments", F, "--hole-xy-error", ["10"])
     C += [Case("experiments", ["fig63", "--out", "{in}/afile"], "--out", "fig63 --out is a file"),
-          Case("experiments", ["fig63", "--seeds", "1", "--out", "{in}/evilfig63"], "progress.csv",
-               "fig63 reuses a run of pickles"),
+          Case("experiments", ["fig63", "--seeds", "1", "--out", "{in}/evilfig63"], "config.yaml",
+               "fig63 meets a folder of pickles that is not a run"),
           Case("experiments", ["fig64", "--policy", "{in}/none.pt"], "none.pt", "fig64 --policy missing"),
           Case("experiments", ["fig64", "--policy", "{in}/pickle.pt", "--out", "{out}/f"], "pickle.pt",
                "fig64 --policy a pickle"),

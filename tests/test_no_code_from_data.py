@@ -65,13 +65,13 @@ def test_resume_refuses_a_run_folder_of_pickles(run_folder, tmp_path, capsys):
     shutil.copytree(run_folder, run)
     marker = tmp_path / "marker"
     files = _plant(run, marker)
-    assert len(files) >= 8  # config, progress, card, policy, checkpoint files, snapshots
+    assert len(files) >= 8  # config, progress, result, policy, checkpoint files, snapshots
     code, err = _resume(run, capsys)
     assert code == 2 and len(err) == 1 and err[0].startswith("error: ")
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("name", ["train_config.json", "progress.csv", "checkpoints/state.json",
+@pytest.mark.parametrize("name", ["config.yaml", "result.json", "progress.csv", "checkpoints/state.json",
                                   "checkpoints/policy.pt", "checkpoints/optimizers.pt",
                                   "checkpoints/replay_buffer.npz"])
 def test_resume_refuses_each_planted_file_naming_it(run_folder, tmp_path, capsys, name):
@@ -97,13 +97,12 @@ def test_resume_never_opens_the_former_sb3_zip_and_pickle(run_folder, tmp_path, 
 
 
 def test_a_checkpoint_that_does_not_fit_the_run_is_refused(run_folder, tmp_path, capsys):
-    """Data-only but wrong: another network width in train_config.json."""
-    import json
+    """Data-only but wrong: another network width in config.yaml."""
     run = tmp_path / "run"
     shutil.copytree(run_folder, run)
-    cfg = json.loads((run / "train_config.json").read_text())
-    cfg["hidden"] = [41]
-    (run / "train_config.json").write_text(json.dumps(cfg))
+    text = (run / "config.yaml").read_text()
+    assert "  hidden: [40]\n" in text
+    (run / "config.yaml").write_text(text.replace("  hidden: [40]\n", "  hidden: [41]\n"))
     code, err = _resume(run, capsys)
     assert code == 2 and "policy.pt" in err[0] and "does not fit" in err[0]
 

@@ -23,9 +23,9 @@ def test_env_passes_check_env_and_seeded_reset_is_deterministic():
 
 
 def test_training_env_ends_a_successful_episode_once_inserted():
-    from apps.train_residual import TrainConfig, task_config
+    from training.config import above_hole_start
     from diagrams.gym_env import PegInHoleEnv
-    config = task_config(TrainConfig(start="above_hole", hole_xy_error=0.0, horizon=12))
+    config = above_hole_start(PegInHoleConfig(hole_xy_error=0.0, horizon=12))
     env = PegInHoleEnv(config, action_dims=2, end_depth=0.015)
     env.reset(seed=0)
     for _ in range(12):
@@ -173,10 +173,12 @@ def test_partial_actor_gives_zero_for_the_components_it_does_not_drive(dims):
 
 def test_configs_load_from_yaml(tmp_path):
     from pydrake.common.yaml import yaml_load_typed
-    from apps.train_residual import TrainConfig
-    (tmp_path / "c.yaml").write_text("checkpoint_every: 1000\nhidden: [32]\n")
-    c = yaml_load_typed(schema=TrainConfig, filename=str(tmp_path / "c.yaml"), defaults=TrainConfig())
-    assert c.checkpoint_every == 1000 and c.hidden == [32] and c.batch_size == 128
+    from training.config import load_train_config
+    (tmp_path / "c.yaml").write_text("td3:\n  checkpoint_every: 1000\n  hidden: [32]\n"
+                                     "task:\n  scenario:\n    scene: !PegHoleScene\n      friction: 1.0\n")
+    c = load_train_config(tmp_path / "c.yaml")
+    assert c.td3.checkpoint_every == 1000 and c.td3.hidden == [32] and c.td3.batch_size == 128
+    assert c.task.scene.friction == 1.0 and c.task.scene.hole_diameter == 0.06
     t = yaml_load_typed(schema=PegInHoleConfig, data="horizon: 50\nscenario:\n"
                         "  scene: !PegHoleScene\n    hole_diameter: 0.051\n",
                         defaults=PegInHoleConfig())
