@@ -26,7 +26,9 @@ def X_EEP(c):
     return X_HandPeg(c) @ X_PegP(c)
 
 
-def test_peg_and_block_are_hydroelastic(station):
+@pytest.mark.parametrize("top_contact", ["point", "hydroelastic"])
+def test_the_peg_is_compliant_and_the_block_boxes_follow_their_contact_options(top_contact):
+    station = _station(peg_hole_preset("thesis", top_contact=top_contact))
     plant = station.plant
     inspector = station.scene_graph.model_inspector()
     (peg_id,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName("peg"))
@@ -40,13 +42,15 @@ def test_peg_and_block_are_hydroelastic(station):
         name = inspector.GetName(g)
         is_wall = not any(k in name for k in ("frame", "floor"))
         hydro = inspector.GetProximityProperties(g).HasGroup("hydroelastic")
-        assert hydro == (not is_wall)          # default: point-contact walls
+        # point-contact walls (the default); the top as top_contact says
+        assert hydro == (not is_wall and top_contact == "hydroelastic"), name
         if hydro:   # rigid hydroelastic: a surface mesh, not a volume mesh
             assert type(inspector.maybe_get_hydroelastic_mesh(g)).__name__ == "TriangleSurfaceMesh"
 
 
 def test_all_hydroelastic_block_option():
-    station = _station(peg_hole_preset("thesis", wall_contact="hydroelastic"))
+    station = _station(peg_hole_preset("thesis", wall_contact="hydroelastic",
+                                       top_contact="hydroelastic"))
     plant = station.plant
     inspector = station.scene_graph.model_inspector()
     block = [g for g in plant.GetCollisionGeometriesForBody(plant.world_body())
@@ -113,8 +117,9 @@ def test_fingers_clear_the_block_at_full_insertion(station):
     assert lowest > depth_of_hole_top + 0.003, lowest
 
 
-def _drop(xy_offset, z_above_top=0.01, seconds=0.8, wall_contact="hydroelastic"):
-    c = peg_hole_preset("thesis", wall_contact=wall_contact)
+def _drop(xy_offset, z_above_top=0.01, seconds=0.8, wall_contact="hydroelastic",
+          top_contact="point"):
+    c = peg_hole_preset("thesis", wall_contact=wall_contact, top_contact=top_contact)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=0.001, discrete_contact_approximation="lagged",
@@ -139,8 +144,10 @@ def test_free_peg_dropped_above_the_hole_lands_at_the_bottom(wall_contact):
 
 
 @pytest.mark.parametrize("wall_contact", ["hydroelastic", "point"])
-def test_free_peg_dropped_off_centre_rests_on_the_top_surface(wall_contact):
-    c, X_HP = _drop((0.05, 0.05), wall_contact=wall_contact)
+@pytest.mark.parametrize("top_contact", ["hydroelastic", "point"])
+def test_free_peg_dropped_off_centre_rests_on_the_top_surface(wall_contact, top_contact):
+    c, X_HP = _drop((0.05, 0.05), wall_contact=wall_contact, top_contact=top_contact)
+    assert abs(X_HP.rotation().matrix()[2, 2]) > np.cos(np.radians(1.0))    # upright
     assert X_HP.translation()[2] == pytest.approx(c.hole_depth, abs=2e-3)
     np.testing.assert_allclose(X_HP.translation()[:2], [0.05, 0.05], atol=3e-3)
 

@@ -12,11 +12,14 @@ Contact representation (chosen for fidelity and speed, see README):
   whose vertices lie on the cylinder's radius. That radius is set so that the
   prism's vertex and flat radii straddle the nominal radius equally
   (``collision_peg_radius``); a finer mesh is faithful too but costs contact time;
-- the block is rigid hydroelastic and made of primitive boxes: a square frame,
-  and a ring of ``hole_facets`` boxes whose inner faces are tangent to the
+- the block is made of primitive boxes: a square frame (the top surface), and
+  a ring of ``hole_facets`` boxes whose inner faces are tangent to the
   nominal hole circle, so the hole is a regular polygon circumscribing the
   circle (64 facets: corners 0.04 mm beyond it). Boxes are far cheaper in
   contact than a triangle mesh, and a compliant mesh could not have a hole.
+  By default every block box is point contact against the peg's collision
+  cylinder (``wall_contact``, ``top_contact``); either can be rigid
+  hydroelastic instead. The table stays rigid hydroelastic.
 """
 
 
@@ -59,10 +62,12 @@ class PegHoleScene:
     # boxes, measured); the block's frame (its top surface), the table and the
     # floor stay rigid hydroelastic. "hydroelastic": every block box is.
     wall_contact: str = "point"
-    # The block's top surface (its frame boxes) and floor: "hydroelastic"
-    # (rigid hydroelastic against the compliant peg, a pressure patch) or
-    # "point" (point contact against the peg's collision cylinder).
-    top_contact: str = "hydroelastic"
+    # The block's top surface (its frame boxes) and the hole's floor: "point"
+    # (default: point contact against the peg's collision cylinder, 2 to 3
+    # times cheaper per tick pressing on the top, same task results on the
+    # standard seeds, docs/throughput.md) or "hydroelastic" (rigid
+    # hydroelastic against the compliant peg: a pressure patch).
+    top_contact: str = "point"
     point_stiffness: float = 1e7
     block_xy: list[float] = field(default_factory=lambda: [0.55, 0.0])
 
