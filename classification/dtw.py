@@ -34,7 +34,6 @@ from numba import njit
 _SLACK = 1.0 + 1e-9
 _ONE = np.uint64(1)
 _BANDS = 3  # LB_Enhanced bands at each end
-_SEEDS = 8  # equal-length candidates whose Euclidean distance is tried as the first bound
 
 
 @njit(cache=True, inline="always")
@@ -400,6 +399,10 @@ def _knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats
     lb = np.empty(nt)
     best_d = np.empty(k)
     best_i = np.empty(k, dtype=np.int64)
+    seen = np.zeros(nt, dtype=np.bool_)
+    vis = np.empty(nt, dtype=np.int64)
+    sel = np.empty(nt, dtype=np.int64)
+    sel_lb = np.empty(nt)
     full = r < 0.0 or r >= 1.0
     for qi in range(nq):
         q = queries[q_off[qi]:q_off[qi + 1]]
@@ -410,9 +413,9 @@ def _knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats
         if full:  # one envelope (the query's extremes) serves every candidate
             _envelope(q, maxm, n + maxm, lo, hi)
         # a cheap bound of every candidate (LB_Kim with the two next cells at each end:
-        # LB_Enhanced's bands with V=2), the visiting order, and, among candidates of the
-        # query's length, the one with the smallest Euclidean distance (an upper bound of
-        # its DTW): it is visited first, so that the bound is tight from the start
+        # LB_Enhanced's bands with V=2) and, among candidates of the query's length, the
+        # one with the smallest Euclidean distance (an upper bound of its DTW): it is
+        # visited first, so that the bound is tight from the start
         seed_c = -1
         seed_e = np.inf
         for c in range(nt):
@@ -422,43 +425,78 @@ def _knn_search(queries, q_off, train, t_off, k, r, exclude, out_i, out_d, stats
                 lb[c] = _lb_kim2(cand, q, window_radius(n, m, r))
             else:
                 lb[c] = _lb_kim(cand, q)
-        order = np.argsort(lb, kind="mergesort")
-        # seed: among the first candidates in bound order that have the query's length,
-        # the one with the smallest Euclidean distance
-        cnt = 0
-        for p in range(nt):
-            c = order[p]
+        # seed: the candidate of the query's length with the smallest Euclidean distance
+        # (sums abandoned above the best so far: the minimum is exact)
+        for c in range(nt):
             cand = train[t_off[c]:t_off[c + 1]]
-            m = cand.shape[0]
-            if m == n and c != exclude[qi]:
-                e = 0.0
-                for j in range(m):
-                    e += _cost(cand, j, q, j)
-                if e < seed_e:
-                    seed_e = e
-                    seed_c = c
-                cnt += 1
-                if cnt >= _SEEDS:
+            if cand.shape[0] != n or c == exclude[qi]:
+                continue
+            e = 0.0
+            for j in range(n):
+                e += _cost(cand, j, q, j)
+                if e >= seed_e:
                     break
+            if e < seed_e:
+                seed_e = e
+                seed_c = c
+        for c in range(nt):
+            seen[c] = False
         for p in range(k):
             best_d[p] = np.inf
             best_i[p] = nt + 1
-        for p in range(-1, nt):
-            if p < 0:
-                if seed_c < 0:
-                    continue
-                c = seed_c
-            else:
-                c = order[p]
-                if c == seed_c:
-                    continue
+        # visiting order: the seed, then (k = 1) the candidate of smallest bound, then the
+        # others whose bound does not exceed the k-th best found so far, in bound order
+        # (stable: ties keep the lower index first); which candidates are visited in which
+        # order changes only the work, never the result
+        nv = 0
+        if seed_c >= 0:
+            vis[nv] = seed_c
+            seen[seed_c] = True
+            nv += 1
+        if k == 1:
+            c0 = -1
+            for t in range(nt):
+                if not seen[t] and t != exclude[qi] and (c0 < 0 or lb[t] < lb[c0]):
+                    c0 = t
+            if c0 >= 0:
+                vis[nv] = c0
+                seen[c0] = True
+                nv += 1
+        n_head = nv
+        p = 0
+        while True:
+            if p == nv:
+                if n_head < 0:
+                    break  # the tail is done
+                ub = best_d[k - 1]
+                cnt = 0
+                for t in range(nt):
+                    if seen[t] or t == exclude[qi]:
+                        continue
+                    if lb[t] > ub * _SLACK:
+                        stats[1] += 1
+                        continue
+                    sel[cnt] = t
+                    sel_lb[cnt] = lb[t]
+                    cnt += 1
+                sub = np.argsort(sel_lb[:cnt], kind="mergesort")
+                for t in range(cnt):
+                    vis[nv + t] = sel[sub[t]]
+                nv += cnt
+                n_head = -1  # the sorted tail is queued
+                continue
+            c = vis[p]
+            p += 1
             if c == exclude[qi]:
                 continue
             ub = best_d[k - 1]
             if lb[c] > ub * _SLACK:
-                # visiting in bound order: every later candidate is pruned too
-                stats[1] += nt - p
-                break
+                stats[1] += 1
+                if n_head < 0:
+                    # the tail is in bound order: every later candidate is pruned too
+                    stats[1] += nv - p
+                    break
+                continue
             cand = train[t_off[c]:t_off[c + 1]]
             m = cand.shape[0]
             w = window_radius(n, m, r)
@@ -741,13 +779,28 @@ def _r(window):
     return -1.0 if window is None else _window(window)
 
 
+class SeriesSet:
+    """A checked, concatenated collection (what :func:`concat` returns), built once: a
+    classifier keeps its training set as one, so that each ``kneighbors`` call does not
+    copy and check it again."""
+
+    __slots__ = ("values", "offsets")
+
+    def __init__(self, series, name="series"):
+        self.values, self.offsets = concat(series, name)
+
+    def __len__(self):
+        return len(self.offsets) - 1
+
+
 def kneighbors(queries, train, k, window=None, exclude=None, *, method="pruned", return_stats=False):
     """k nearest training series (indices, squared DTW) of each query, exact.
 
     ``method="pruned"`` (bounds + early abandoning) or ``"brute"`` (the reference).
+    ``train``: a list of (n_timepoints, n_channels) arrays or a :class:`SeriesSet`.
     Queries must have the training series' channel count (ValueError otherwise).
     """
-    T, to = concat(train, "train")
+    T, to = (train.values, train.offsets) if isinstance(train, SeriesSet) else concat(train, "train")
     Q, qo = concat(queries, "queries", T.shape[1])
     nq, nt = len(qo) - 1, len(to) - 1
     k = _int(k, "k", 1)
@@ -782,32 +835,35 @@ def vote(neighbor_labels, neighbor_d2, classes, weights="uniform"):
 
     ``uniform``: counts; ``distance``: weights 1/DTW (an exact match takes all the weight).
     A tie between classes goes to the class of the nearest neighbour among the tied ones.
-    Returns (proba (n, n_classes), predicted class index (n,)).
+    Returns (proba (n, n_classes), predicted class index (n,)). Vectorised over the
+    queries (a Python loop per query cost more than the search on JapaneseVowels).
     """
     neighbor_labels = np.asarray(neighbor_labels)
     nq, k = neighbor_labels.shape
+    classes = np.asarray(classes)
+    order = np.argsort(classes, kind="stable")
+    pos = np.searchsorted(classes[order], neighbor_labels.ravel())
+    pos = np.minimum(pos, len(classes) - 1)
+    labs = order[pos].reshape(nq, k)
+    if not np.array_equal(classes[labs], neighbor_labels):
+        bad = neighbor_labels[classes[labs] != neighbor_labels][0]
+        raise KeyError(bad)
+    d = np.sqrt(np.asarray(neighbor_d2, dtype=float).reshape(nq, k))
+    if weights == "uniform":
+        w = np.ones((nq, k))
+    elif weights == "distance":
+        exact = d == 0
+        with np.errstate(divide="ignore"):
+            w = np.where(exact.any(axis=1, keepdims=True), exact.astype(float), 1.0 / d)
+    else:
+        raise ValueError(f"unknown weights {weights!r}")
     proba = np.zeros((nq, len(classes)))
-    pred = np.empty(nq, dtype=np.int64)
-    cls_index = {c: i for i, c in enumerate(classes)}
-    for q in range(nq):
-        labs = [cls_index[v] for v in neighbor_labels[q]]
-        d = np.sqrt(np.asarray(neighbor_d2[q], dtype=float))
-        if weights == "uniform":
-            w = np.ones(k)
-        elif weights == "distance":
-            if (d == 0).any():
-                w = (d == 0).astype(float)
-            else:
-                w = 1.0 / d
-        else:
-            raise ValueError(f"unknown weights {weights!r}")
-        for li, wi in zip(labs, w):
-            proba[q, li] += wi
-        top = proba[q].max()
-        tied = set(np.flatnonzero(proba[q] == top).tolist())
-        for li in labs:  # nearest first
-            if li in tied:
-                pred[q] = li
-                break
-        proba[q] /= proba[q].sum()
+    rows = np.repeat(np.arange(nq), k)
+    # the same additions, in the same order (nearest first), as a loop over the neighbours
+    for j in range(k):
+        proba[np.arange(nq), labs[:, j]] += w[:, j]
+    tied = proba == proba.max(axis=1, keepdims=True)
+    first = np.argmax(tied[rows, labs.ravel()].reshape(nq, k), axis=1)  # nearest tied neighbour
+    pred = labs[np.arange(nq), first].astype(np.int64)
+    proba /= proba.sum(axis=1, keepdims=True)
     return proba, pred

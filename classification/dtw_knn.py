@@ -87,6 +87,7 @@ class DTWKNNClassifier(BaseClassifier):
             std = allf.std(axis=0)
             self.std_ = np.where(std > 0, std, 1.0)
         self.train_series_ = self._prep(series)
+        self._train_set = _dtw.SeriesSet(self.train_series_, "train")
         self.train_y_ = np.asarray(y)
         self.cv_accuracy_ = {}
         n = len(series)
@@ -98,7 +99,7 @@ class DTWKNNClassifier(BaseClassifier):
                 self.n_neighbors_ = 1
             else:
                 kmax = max(grid)
-                idx, d2 = _dtw.kneighbors(self.train_series_, self.train_series_, kmax, self.window,
+                idx, d2 = _dtw.kneighbors(self.train_series_, self._train_set, kmax, self.window,
                                           exclude=np.arange(n))
                 for k in grid:
                     _, pred = _dtw.vote(self.train_y_[idx[:, :k]], d2[:, :k], self.classes_, self.weights)
@@ -111,17 +112,23 @@ class DTWKNNClassifier(BaseClassifier):
                 raise ValueError("n_neighbors must be >= 1")
         return self
 
+    def _training_set(self):
+        """The training series concatenated once (rebuilt if a model file or a copy lacks it)."""
+        if getattr(self, "_train_set", None) is None:
+            self._train_set = _dtw.SeriesSet(self.train_series_, "train")
+        return self._train_set
+
     def kneighbors(self, X, n_neighbors=None, method="pruned"):
         """Indices into the training set and DTW distances (not squared) of the neighbours."""
         self.check_is_fitted()
         k = self.n_neighbors_ if n_neighbors is None else int(n_neighbors)
         series = self._prep(to_series_list(X))
-        idx, d2 = _dtw.kneighbors(series, self.train_series_, k, self.window, method=method)
+        idx, d2 = _dtw.kneighbors(series, self._training_set(), k, self.window, method=method)
         return idx, np.sqrt(d2)
 
     def _vote(self, X, method="pruned"):
         series = self._prep(to_series_list(X))
-        idx, d2 = _dtw.kneighbors(series, self.train_series_, self.n_neighbors_, self.window, method=method)
+        idx, d2 = _dtw.kneighbors(series, self._training_set(), self.n_neighbors_, self.window, method=method)
         return _dtw.vote(self.train_y_[idx], d2, self.classes_, self.weights)
 
     def _predict(self, X):
