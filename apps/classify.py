@@ -10,6 +10,7 @@ Examples::
     python -m apps.classify predict demo.csv --model out/tsf.npz
     python -m apps.classify predict demo.csv                           # default model (cached)
     python -m apps.classify benchmark --dataset GunPoint BasicMotions JapaneseVowels --json out/bench.json
+    python -m apps.classify benchmark --dataset all --json out/bench_all.json   # every set sktime ships
 
 Exit status: 0 on success, 2 on bad input (a malformed file, an unknown data set or method,
 a file that is not a model of ours); in that case nothing is written.
@@ -201,7 +202,7 @@ def cmd_predict(args):
 
 def cmd_benchmark(args):
     from classification.benchmark import ARCHIVE_METHODS, archive_benchmark
-    from classification.archive import archive_names, load_archive
+    from classification.archive import archive_names, classification_archive_names, load_archive
     from classification.schema import DemonstrationError
 
     prepare_output(args.json, "--json", suffixes=(".json",))
@@ -209,18 +210,24 @@ def cmd_benchmark(args):
     bad = [m for m in methods if m not in ARCHIVE_METHODS]
     if bad:
         raise BadInput(f"unknown method(s) {bad}; choose from {list(ARCHIVE_METHODS)}")
-    for name in args.dataset:  # fail before any work
+    names = list(args.dataset)
+    if "all" in names:
+        if len(names) > 1:
+            raise BadInput("--dataset all stands alone (it means every classification data set sktime ships)")
+        names = classification_archive_names()
+    for name in names:  # fail before any work
         try:
             load_archive(name)
         except DemonstrationError as e:
             raise BadInput(f"--dataset {e}") from None
-    res = archive_benchmark(args.dataset, methods, seed=args.seed, progress=_progress(not args.quiet))
+    res = archive_benchmark(names, methods, seed=args.seed, progress=_progress(not args.quiet))
     for r in res:
         pub = f"  published {r['published']:.3f}" if r.get("published") is not None else ""
         print(f"{r['dataset']:>16s} {r['method']:>11s}  accuracy {r['accuracy']:.3f}  fit {r['fit_s']:.2f} s  "
               f"predict {r['predict_s']:.2f} s{pub}")
     if args.json:
-        write_json(args.json, {"results": res, "available": archive_names()})
+        write_json(args.json, {"results": res, "datasets": names, "available": archive_names(),
+                               "classification": classification_archive_names()})
     return 0
 
 
@@ -294,7 +301,10 @@ def build_parser():
     b = sub.add_parser("benchmark", help="accuracy on public UEA/UCR archive data sets",
                        description="Standard train/test split of data sets shipped with sktime (loaded offline) or "
                                    "of NAME_TRAIN.ts paths (NAME_TEST.ts beside them).")
-    b.add_argument("--dataset", nargs="+", required=True, metavar="NAME", help="e.g. GunPoint BasicMotions JapaneseVowels")
+    b.add_argument("--dataset", nargs="+", required=True, metavar="NAME",
+                   help="e.g. GunPoint BasicMotions JapaneseVowels, a NAME_TRAIN.ts path, or 'all': every "
+                        "classification data set sktime ships (the regression sets Covid3Month and Tecator are "
+                        "refused)")
     b.add_argument("--method", nargs="+", metavar="METHOD", help="dtw svm tsf tsf-concat minirocket (default: all)")
     common(b, data=False)
     b.set_defaults(func=cmd_benchmark)

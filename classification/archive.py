@@ -33,8 +33,11 @@ def load_archive(name_or_path):
         if not train.exists():
             avail = sorted(q.parent.name for q in sktime_data_dir().glob("*/*_TRAIN.ts"))
             raise DemonstrationError(f"unknown data set; sktime ships {', '.join(avail)}", file=name_or_path)
-    Xtr, ytr, _ = read_ts(train, allow_missing=False)
+    Xtr, ytr, meta = read_ts(train, allow_missing=False)
     Xte, yte, _ = read_ts(test, allow_missing=False)
+    if _is_regression(meta):
+        raise DemonstrationError("a regression data set (@targetLabel true): its targets are numbers, not "
+                                 "classes", file=train)
     for f, y, X in ((train, ytr, Xtr), (test, yte, Xte)):
         if len(y) != len(X):
             raise DemonstrationError("cases without a class label (@classLabel false)", file=f)
@@ -47,5 +50,30 @@ def load_archive(name_or_path):
     return Xtr, ytr, Xte, yte
 
 
+def _is_regression(meta) -> bool:
+    flag = lambda key: meta.get(key, "false").split(" ")[0].lower() == "true"  # noqa: E731
+    return flag("targetlabel") and not flag("classlabel")
+
+
 def archive_names() -> list:
+    """Every data set (a ``NAME/NAME_TRAIN.ts``) in sktime's bundled data folder."""
     return sorted(q.parent.name for q in sktime_data_dir().glob("*/*_TRAIN.ts"))
+
+
+def classification_archive_names() -> list:
+    """The classification data sets among them (``@classLabel true``; the regression sets,
+    ``@targetLabel true``, are left out): ``apps.classify benchmark --dataset all``."""
+    out = []
+    for name in archive_names():
+        meta = {}
+        with open(sktime_data_dir() / name / f"{name}_TRAIN.ts", encoding="utf-8", errors="replace") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if line.lower().startswith("@data"):
+                    break
+                if line.startswith("@"):
+                    key, _, rest = line[1:].partition(" ")
+                    meta[key.lower()] = rest.strip()
+        if meta.get("classlabel", "false").split(" ")[0].lower() == "true":
+            out.append(name)
+    return out

@@ -52,7 +52,8 @@ def archive_benchmark(names, methods=ARCHIVE_METHODS, seed=0, progress=None):
         if name not in cache:
             cache[name] = load_archive(name)
         Xtr, ytr, Xte, yte = cache[name]
-        clf = make_classifier(method, random_state=seed, archive=True)
+        over = {"verbose": True} if (method == "svm" and progress is not None) else {}  # the search's bar
+        clf = make_classifier(method, random_state=seed, archive=True, **over)
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -69,6 +70,9 @@ def archive_benchmark(names, methods=ARCHIVE_METHODS, seed=0, progress=None):
             "window": None if method != "dtw" else clf.window,
             "accuracy": float(np.mean(pred == yte)),
             "fit_s": t1 - t0, "predict_s": t2 - t1b, "warmup_s": t1b - t1,
+            "fit_predict_s": (t1 - t0) + (t2 - t1), "best_params": getattr(clf, "best_params_", None),
+            "n_train": len(Xtr), "n_test": len(Xte), "n_channels": int(Xtr[0].shape[1]),
+            "length_min": int(min(x.shape[0] for x in Xtr)), "length_max": int(max(x.shape[0] for x in Xtr)),
             "published": PUBLISHED.get(label, {}).get(method),
             "issue_measured": ISSUE_MEASURED.get(label, {}).get(method),
         })

@@ -37,7 +37,8 @@ def read_ts(path, *, allow_missing=True):
 
     ``X`` is a list of (n_timepoints_i, n_dims) float arrays (unequal lengths allowed,
     ``?`` becomes NaN, or is an error with ``allow_missing=False``), ``y`` an object array
-    of class labels (strings). ``inf``, ``nan`` and empty values are errors naming the line
+    of class labels (strings; for a regression file, ``@targetLabel true``, the targets as
+    strings: ``meta["targetlabel"]`` says which). ``inf``, ``nan`` and empty values are errors naming the line
     and the dimension.
     """
     path = Path(path)
@@ -55,8 +56,8 @@ def read_ts(path, *, allow_missing=True):
             raise DemonstrationError("not a text file", file=path) from None
     for ln, raw in enumerate(lines, start=1):
         line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
+        if not line or line.startswith("#") or (not in_data and line.startswith("%")):
+            continue  # comments: '#', and before @data also ARFF's '%' (sktime's UnitTest files)
         if not in_data:
             if line.startswith("@"):
                 key, _, rest = line[1:].partition(" ")
@@ -70,7 +71,13 @@ def read_ts(path, *, allow_missing=True):
                 continue
             raise DemonstrationError("expected a @tag before @data", file=path, row=ln, row_kind="line")
         has_label = meta.get("classlabel", "false").split(" ")[0].lower() == "true"
+        has_target = meta.get("targetlabel", "false").split(" ")[0].lower() == "true"
         dims = line.split(":")
+        if has_target and not has_label:  # a regression file: the target is the last field
+            target = dims.pop().strip()
+            if not target:
+                raise DemonstrationError("missing target value", file=path, row=ln, row_kind="line")
+            y.append(target)
         if has_label:
             label = dims.pop().strip()
             if not label:

@@ -339,6 +339,8 @@ def cases() -> list:
         C.append(Case("classify", B + ["{in}/" + name + "_TRAIN.ts"], culprit, f"--dataset {name}.ts",
                       subprocess=sub))
     C += [Case("classify", B + ["NoSuchSet"], "NoSuchSet", "--dataset unknown name"),
+          Case("classify", B + ["all", "GunPoint"], "stands alone", "--dataset all with a name"),
+          Case("classify", B + ["Tecator"], "regression", "--dataset a regression set"),
           Case("classify", B + ["BasicMotions", "--method", "foo"], "foo", "--method foo")]
     C += _unwritable("classify", ["benchmark", "--dataset", "BasicMotions"], "--json", ".json")
     C += [Case("classify", ["nosuchcommand"], "nosuchcommand", "unknown subcommand"),

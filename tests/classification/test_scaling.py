@@ -72,3 +72,29 @@ def test_svm_refuses_an_unknown_kernel(rng):
     X, y = _panel(rng, n=12)
     with pytest.raises(ValueError, match="kernel 'poly'"):
         SVMClassifier(kernels=("poly",), n_timepoints=None).fit(X, y)
+
+
+def test_every_bundled_classification_set_loads_and_regression_sets_are_refused():
+    from classification.archive import archive_names, classification_archive_names, load_archive
+    from classification.schema import DemonstrationError
+
+    names = classification_archive_names()
+    assert {"PLAID", "UnitTest", "ACSF1", "GunPoint", "JapaneseVowels"} <= set(names)
+    assert not {"Tecator", "Covid3Month"} & set(names) and set(names) <= set(archive_names())
+    Xtr, ytr, Xte, yte = load_archive("UnitTest")  # '%' comment lines before @data
+    assert len(Xtr) == 20 and Xtr[0].shape == (24, 1) and set(ytr.tolist()) == {"1", "2"}
+    Xtr, ytr, _, _ = load_archive("PLAID")  # the larger unequal-length set of the issue
+    assert len(Xtr) == 537 and max(x.shape[0] for x in Xtr) == 1344 and min(x.shape[0] for x in Xtr) == 100
+    for name in ("Tecator", "Covid3Month"):
+        with pytest.raises(DemonstrationError, match="regression"):
+            load_archive(name)
+
+
+def test_ts_targets_and_percent_comments(tmp_path):
+    from classification.ts_format import read_ts
+
+    p = tmp_path / "r_TRAIN.ts"
+    p.write_text("% an ARFF-style comment\n@problemName r\n@targetLabel true\n@data\n1,2,3:0.5\n4,5,6:1.25\n")
+    X, y, meta = read_ts(p)
+    assert y.tolist() == ["0.5", "1.25"] and X[1][:, 0].tolist() == [4.0, 5.0, 6.0]
+    assert meta["targetlabel"] == "true"
