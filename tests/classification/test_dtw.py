@@ -152,3 +152,33 @@ def test_array_list_fast_path_equals_sktime_path(random_series):
     clf = DTWKNNClassifier(n_neighbors=3).fit(to_sktime_panel(X[:14]), y[:14])
     np.testing.assert_array_equal(clf.predict(X[14:]), clf.predict(to_sktime_panel(X[14:])))
     np.testing.assert_array_equal(clf.predict_proba(X[14:]), clf.predict_proba(to_sktime_panel(X[14:])))
+
+
+def _vote_loop(neighbor_labels, neighbor_d2, classes, weights):
+    """The per-query reference of dtw.vote (counts or 1/DTW weights, ties to the nearest)."""
+    index = {c: i for i, c in enumerate(classes)}
+    proba = np.zeros((len(neighbor_labels), len(classes)))
+    pred = np.empty(len(neighbor_labels), dtype=np.int64)
+    for q, (labs, d2) in enumerate(zip(neighbor_labels, neighbor_d2)):
+        d = np.sqrt(np.asarray(d2, dtype=float))
+        w = np.ones(len(labs)) if weights == "uniform" else ((d == 0).astype(float) if (d == 0).any() else 1.0 / d)
+        for lab, wi in zip(labs, w):
+            proba[q, index[lab]] += wi
+        tied = set(np.flatnonzero(proba[q] == proba[q].max()).tolist())
+        pred[q] = next(index[lab] for lab in labs if index[lab] in tied)
+        proba[q] /= proba[q].sum()
+    return proba, pred
+
+
+@settings(max_examples=200)
+@given(st.integers(1, 6), st.integers(1, 7), st.integers(1, 4), st.integers(0, 2**32 - 1),
+       st.sampled_from(["uniform", "distance"]))
+def test_vectorised_vote_equals_the_per_query_loop(nq, k, nc, seed, weights):
+    rng = np.random.default_rng(seed)
+    classes = np.array(sorted(rng.choice(list("abcdefg"), nc, replace=False)))
+    labels = rng.choice(classes, size=(nq, k))
+    d2 = np.sort(rng.choice([0.0, 0.25, 1.0, 2.0, 4.0], size=(nq, k)), axis=1)  # ties and exact matches
+    proba, pred = dtw.vote(labels, d2, classes, weights)
+    ref_p, ref_c = _vote_loop(labels, d2, classes, weights)
+    np.testing.assert_array_equal(proba, ref_p)
+    np.testing.assert_array_equal(pred, ref_c)
