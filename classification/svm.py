@@ -72,25 +72,28 @@ def _grid_scores(F, y, grid, splitter, random_state, verbose=False):
             p = A.shape[1]
             G_tr = A @ A.T
             G_te = B @ A.T
-            kernels = {}
+            # one kernel matrix at a time (memory O(n^2)), shared by every C of it
+            groups = {}
             for i, (kern, C, gamma) in enumerate(grid):
-                key = ("linear",) if kern == "linear" else (kern, _gamma_value(gamma, A))
-                if key not in kernels:
-                    if kern == "linear":
-                        kernels[key] = (G_tr / p, G_te / p)
-                    elif kern == "rbf":
-                        na = np.einsum("ij,ij->i", A, A)
-                        nb = np.einsum("ij,ij->i", B, B)
-                        D_tr = np.maximum(na[:, None] + na[None, :] - 2.0 * G_tr, 0.0)
-                        D_te = np.maximum(nb[:, None] + na[None, :] - 2.0 * G_te, 0.0)
-                        kernels[key] = (np.exp(-key[1] * D_tr), np.exp(-key[1] * D_te))
-                    else:
-                        raise ValueError(f"kernel {kern!r}: choose 'linear' or 'rbf'")
-                K_tr, K_te = kernels[key]
-                svc = _svc("precomputed", C, None, p, random_state).fit(K_tr, y[tr])
-                scores[i, f] = float(np.mean(svc.predict(K_te) == y[te]))
-                if bar is not None:
-                    bar.update(1)
+                if kern not in ("linear", "rbf"):
+                    raise ValueError(f"kernel {kern!r}: choose 'linear' or 'rbf'")
+                key = ("linear", None) if kern == "linear" else ("rbf", _gamma_value(gamma, A))
+                groups.setdefault(key, []).append(i)
+            if any(key[0] == "rbf" for key in groups):
+                na = np.einsum("ij,ij->i", A, A)
+                nb = np.einsum("ij,ij->i", B, B)
+                D_tr = np.maximum(na[:, None] + na[None, :] - 2.0 * G_tr, 0.0)
+                D_te = np.maximum(nb[:, None] + na[None, :] - 2.0 * G_te, 0.0)
+            for (kern, g), members in groups.items():
+                if kern == "linear":
+                    K_tr, K_te = G_tr / p, G_te / p
+                else:
+                    K_tr, K_te = np.exp(-g * D_tr), np.exp(-g * D_te)
+                for i in members:
+                    svc = _svc("precomputed", grid[i][1], None, p, random_state).fit(K_tr, y[tr])
+                    scores[i, f] = float(np.mean(svc.predict(K_te) == y[te]))
+                    if bar is not None:
+                        bar.update(1)
     finally:
         if bar is not None:
             bar.close()
