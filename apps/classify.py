@@ -300,7 +300,14 @@ def build_parser():
 
     b = sub.add_parser("benchmark", help="accuracy on public UEA/UCR archive data sets",
                        description="Standard train/test split of data sets shipped with sktime (loaded offline) or "
-                                   "of NAME_TRAIN.ts paths (NAME_TEST.ts beside them).")
+                                   "of NAME_TRAIN.ts paths (NAME_TEST.ts beside them). Prints each method's "
+                                   "accuracy, fit and predict seconds; progress bars over the runs and the SVM's "
+                                   "search on stderr.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="Examples:\n"
+                              "  python -m apps.classify benchmark --dataset GunPoint --method dtw minirocket\n"
+                              "  python -m apps.classify benchmark --dataset all --json out/bench_all.json   "
+                              "# every classification set sktime ships, about 3 minutes here")
     b.add_argument("--dataset", nargs="+", required=True, metavar="NAME",
                    help="e.g. GunPoint BasicMotions JapaneseVowels, a NAME_TRAIN.ts path, or 'all': every "
                         "classification data set sktime ships (the regression sets Covid3Month and Tecator are "
