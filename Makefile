@@ -3,6 +3,7 @@ PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+VIDEO_STAMP := $(VENV)/.installed-video
 
 .PHONY: setup demo test clean
 
@@ -12,12 +13,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# `make test` adds the [video] extra (MediaPipe, OpenCV: about 15 s into the set-up's venv,
+# docs/video.md), so that the video front end's tests run; `make demo` does not need it.
+$(VIDEO_STAMP): $(STAMP)
+	$(BIN)/pip install --quiet -e '.[test,video]'
+	touch $(VIDEO_STAMP)
+
 setup: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m apps.demo
 
-test: $(STAMP)
+test: $(VIDEO_STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -3,6 +3,8 @@ from it, build the diagram the label chooses and let the robot perform it.
 
     python -m apps.reproduce demo.csv --json out/reproduce.json --record out/replay.html
     python -m apps.reproduce demo.csv --task screw          # the classifier overridden
+    python -m apps.reproduce --video rec.mp4 --object-track mocap.csv \
+        --camera-calibration set_up.yaml                    # from the recording itself
 
 The demonstration (CSV, NPZ or .ts, one recording) is validated first; the
 default classifier is MiniRocket with calibrated probabilities (trained at
@@ -13,6 +15,13 @@ hole, the bolt axis and turns), mapped into the robot's world by the
 calibration (--calibration YAML with xyz, rpy of the recording's table frame
 in the world; default: the table frame 0.6 m in front of the robot, so
 that every synthetic demonstration maps into reach).
+
+Instead of a demonstration file, --video and --object-track give the recording
+(a colour video and the object's motion-capture track, as apps.extract reads
+them; --camera-calibration, --timestamps, --depth and --max-gap as its
+--calibration, --timestamps, --depth and --max-gap): the demonstration is
+extracted first (MediaPipe Hands on every frame; needs the [video] extra), so
+the chain from the recording to the robot is one command.
 
 Exit status: 0 performed successfully (or planned, with --plan-only), 1 the
 task was performed but failed, 2 bad input, 3 refused (low confidence),
@@ -30,12 +39,18 @@ DEFAULT_CALIBRATION = dict(xyz=[0.6, 0.0, 0.0], rpy=[0.0, 0.0, 0.0])
 EXIT_LOW_CONFIDENCE = 3
 
 
+VIDEO_ONLY_FLAGS = ("object_track", "camera_calibration", "timestamps", "depth")
+
+
 def build_parser():
+    from apps.extract import add_video_arguments
     from classification.calibration import DEFAULT_MIN_CONFIDENCE
     from diagrams.tasks import TASKS
     p = ArgumentParser(prog="python -m apps.reproduce", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("demo", help="the demonstration: .csv, .npz or .ts (one recording)")
+    p.add_argument("demo", nargs="?", metavar="DEMO",
+                   help="the demonstration: .csv, .npz or .ts (one recording); or give --video")
+    add_video_arguments(p, video_positional=False, calibration_flag="--camera-calibration")
     p.add_argument("--model", metavar="FILE", help="a model file of apps.classify train "
                    "(default: the project's model, trained and cached at first use)")
     p.add_argument("--task", choices=sorted(TASKS), help="perform this task, whatever the label")
@@ -80,18 +95,42 @@ def frame_work_cell(meshcat):
     meshcat.SetCameraPose([1.45, -0.95, 0.85], [0.45, 0.0, 0.1])
 
 
+def source_of(args) -> str:
+    """The demonstration's file, or the recording's video."""
+    return str(args.demo if args.demo is not None else getattr(args, "video", None))
+
+
 def check_inputs(args):
-    """Everything that can be refused before any work: the demonstration,
-    the calibration, the model file and the outputs. Returns (demo, calibration)."""
+    """Everything that can be refused before any work: the demonstration (or the
+    recording, extracted here: its errors are bad input too), the calibration,
+    the model file and the outputs. Returns (demo, calibration)."""
     from frontend import pipeline
+    video = getattr(args, "video", None)
+    if (args.demo is None) == (video is None):
+        raise UsageError("give a demonstration file (DEMO) or a recording (--video with --object-track), "
+                         "not " + ("both" if video is not None else "neither"))
+    if video is None:
+        given = [f for f in VIDEO_ONLY_FLAGS if getattr(args, f, None) is not None]
+        if given:
+            raise UsageError(f"--{given[0].replace('_', '-')}: only with --video (a recording)")
     for flag, path, suffixes in (("--json", args.json, (".json",)),
                                  ("--record", args.record, (".html",)),
                                  ("--graphviz", args.graphviz, (".dot",))):
         prepare_output(path, flag, suffixes=suffixes)
     if args.model:
         input_file(args.model, "--model")
-    demo = pipeline.read_demonstration(args.demo)
-    return demo, load_calibration(args.calibration)
+    calibration = load_calibration(args.calibration)
+    if video is None:
+        return pipeline.read_demonstration(args.demo, max_gap=getattr(args, "max_gap", None)), calibration
+    from apps.extract import check_video_inputs, describe, run_extraction
+    inputs, track, camera = check_video_inputs(args, video, "--camera-calibration", "--video")
+    try:
+        extraction = run_extraction(inputs, track, camera, args.max_gap)
+    except ValueError as e:   # no hand, long gaps, timestamps, frames outside the track
+        raise UsageError(" ".join(str(e).split())) from None
+    print(describe(extraction, video))
+    args.extraction = extraction.summary()
+    return extraction.demonstration, calibration
 
 
 def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
@@ -106,19 +145,21 @@ def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
         args.model, progress=lambda m: print(m, file=sys.stderr))
     result = pipeline.classify(classifier, demo)
     (label, p), _ = result.top_two()
-    print(f"{args.demo}: {label} (p = {p:.3f})")
+    print(f"{source_of(args)}: {label} (p = {p:.3f})")
     if args.task is None:
         pipeline.check_confidence(result, args.min_confidence)
     task = args.task or label
-    estimate = checked(str(args.demo), pipeline.task_parameters, demo, task, calibration)
-    config, options = checked(str(args.demo), pipeline.prepare_task, task, estimate, truth)
+    estimate = checked(source_of(args), pipeline.task_parameters, demo, task, calibration)
+    config, options = checked(source_of(args), pipeline.prepare_task, task, estimate, truth)
     if args.graphviz:
         from d2a_io import write_text
         from diagrams.tasks import TASKS
         write_text(args.graphviz, TASKS[task].make(config).diagram.GetGraphvizString(max_depth=1))
-    planned = dict(file=str(args.demo), label=label, probabilities=result.probabilities,
+    planned = dict(file=source_of(args), label=label, probabilities=result.probabilities,
                    task=task, overridden=args.task is not None,
                    parameters=pipeline.parameters_as_json(estimate))
+    if getattr(args, "extraction", None) is not None:
+        planned["extraction"] = args.extraction
     if args.plan_only:
         print(f"planned {task} (not simulated)")
         return dict(planned, success=None, steps=0, wall_s=time.perf_counter() - t0)
