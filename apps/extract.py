@@ -96,8 +96,8 @@ def check_video_inputs(args, video, calibration_flag: str = "--calibration", vid
     from frontend.video.extract import open_inputs
     try:
         inputs = open_inputs(video, calibration, timestamps=args.timestamps, depth=args.depth)
-    except ValueError as e:
-        raise UsageError(f"{video_flag} {e}") from None
+    except ValueError as e:   # the message names the video, the timestamps or the depth image
+        raise UsageError(str(e)) from None
     return inputs, track, calibration
 
 

@@ -107,8 +107,8 @@ def check_inputs(args):
     from frontend import pipeline
     video = getattr(args, "video", None)
     if (args.demo is None) == (video is None):
-        raise UsageError("give a demonstration file (DEMO) or a recording (--video with --object-track), "
-                         "not " + ("both" if video is not None else "neither"))
+        raise UsageError("give a demonstration file (DEMO) or a recording (--video with --object-track)"
+                         + (", not both" if video is not None else ""))
     if video is None:
         given = [f for f in VIDEO_ONLY_FLAGS if getattr(args, f, None) is not None]
         if given:

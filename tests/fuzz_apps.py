@@ -54,6 +54,7 @@ class Case:
     culprit: str        # must appear in the error line (case-insensitive)
     what: str           # short description (the harness's table groups by app)
     subprocess: bool = False
+    needs_video: bool = False   # reads the video: needs the [video] extra (skipped without it)
 
     def id(self) -> str:
         return f"{self.app}: {self.what}"
@@ -239,7 +240,63 @@ def make_inputs(d: Path) -> Path:
     (d / "adir").mkdir()
     (d / "nonempty").mkdir()
     (d / "nonempty" / "x.csv").write_text("x\n")
+    _video_inputs(d, evil)
     return d
+
+
+def have_video_extra() -> bool:
+    import importlib.util
+    return all(importlib.util.find_spec(m) is not None for m in ("cv2", "mediapipe"))
+
+
+def _video_inputs(d: Path, evil: bytes) -> None:
+    """apps.extract's inputs: a 0.3 s clip (64 x 48 px, 30 Hz) when OpenCV is installed
+    (otherwise a stand-in file that only the cases without ``needs_video`` name, which are
+    refused before the video is opened), its track, calibrations, timestamps, depth folders."""
+    rows = "\n".join(f"{k / 120.0!r},0.1,0.0,0.02,1,0,0,0" for k in range(-2, 50))
+    header = "t,obj_x,obj_y,obj_z,obj_qw,obj_qx,obj_qy,obj_qz"
+    (d / "track.csv").write_text(header + "\n" + rows + "\n")
+    (d / "track_nonnumber.csv").write_text(header + "\n0,0.1,0,0.02,1,0,0,0\n0.01,x,0,0.02,1,0,0,0\n")
+    (d / "track_backwards.csv").write_text(header + "\n0.1,0.1,0,0.02,1,0,0,0\n0.0,0.1,0,0.02,1,0,0,0\n")
+    (d / "track_columns.csv").write_text("t,x,y,z\n0,1,2,3\n1,1,2,3\n")
+    (d / "track_partial.csv").write_text(header + "\n0,0.1,0,0.02,1,0,0,0\n0.01,0.1,,0.02,1,0,0,0\n")
+    (d / "track_one.csv").write_text(header + "\n0,0.1,0,0.02,1,0,0,0\n0.01,,,,,,,\n")
+    (d / "track_zeroquat.csv").write_text(header + "\n0,0.1,0,0.02,0,0,0,0\n0.01,0.1,0,0.02,1,0,0,0\n")
+    (d / "track_empty.csv").write_text("")
+    (d / "track_pickle.csv").write_bytes(evil)
+    cal = "intrinsics: {width: 64, height: 48, fx: 50.0, fy: 50.0, cx: 31.5, cy: 23.5}\n"
+    (d / "cal.yaml").write_text(cal)
+    (d / "cal_size.yaml").write_text(cal.replace("width: 64", "width: 640"))
+    (d / "cal_fx.yaml").write_text(cal.replace("fx: 50.0", "fx: -50.0"))
+    (d / "cal_unknown.yaml").write_text(cal + "fps: 30\n")
+    (d / "cal_pose.yaml").write_text(cal + "X_TC: {translation: [0.0, 0.4]}\n")
+    (d / "cal_random.yaml").write_text(cal + "X_TC: {rotation: !Uniform {}}\n")
+    (d / "cal_syntax.yaml").write_text(cal + "clock_offset: [\n")
+    (d / "cal_offset.yaml").write_text(cal + "clock_offset: .inf\n")
+    (d / "cal_depth.yaml").write_text(cal + "depth_window: 4\n")
+    (d / "cal_pickle.yaml").write_bytes(evil)
+    (d / "ts_good.txt").write_text("\n".join(repr(k / 30.0) for k in range(9)) + "\n")
+    (d / "ts_count.txt").write_text("\n".join(repr(k / 30.0) for k in range(5)) + "\n")
+    (d / "ts_backwards.txt").write_text("t\n0.0\n0.1\n0.05\n0.2\n0.3\n0.4\n0.5\n0.6\n0.7\n")
+    (d / "ts_nonnumber.txt").write_text("0.0\nnoon\n")
+    (d / "ts_binary.txt").write_bytes(bytes(range(256)) * 4)
+    (d / "depth_none").mkdir()
+    (d / "depth_none" / "readme.txt").write_text("no images\n")
+    (d / "notavideo.avi").write_bytes(evil)
+    if not have_video_extra():
+        (d / "clip.avi").write_text("a stand-in: OpenCV is not installed\n")
+        return
+    import cv2
+    writer = cv2.VideoWriter(str(d / "clip.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (64, 48))
+    for i in range(9):
+        writer.write(np.full((48, 64, 3), 40 + 10 * i, np.uint8))
+    writer.release()
+    for name, image in (("depth_count", [np.zeros((48, 64), np.uint16)] * 3),
+                        ("depth_size", [np.zeros((24, 32), np.uint16)] * 9),
+                        ("depth_colour", [np.zeros((48, 64, 3), np.uint8)] * 9)):
+        (d / name).mkdir()
+        for k, im in enumerate(image):
+            cv2.imwrite(str(d / name / f"{k:04d}.png"), im)
 
 
 # ---------------------------------------------------------------------------------------
@@ -505,6 +562,64 @@ def cases() -> list:
     C += [Case("bench_reproduce", ["--tasks", "juggle"], "--tasks", "--tasks unknown"),
           Case("bench_reproduce", ["--tasks", ""], "--tasks", "--tasks empty")]
     C += _unwritable("bench_reproduce", [], "--json", ".json")
+    C += _extract_cases()
+    return C
+
+
+def _extract_cases() -> list:
+    """apps.extract, and the recording's flags of apps.reproduce."""
+    E = ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml", "--quiet"]
+    O = E + ["--out", "{out}/demo.csv"]
+    C = [Case("extract", E, "--out", "--out missing"),
+         Case("extract", ["--out", "{out}/d.csv"], "VIDEO", "VIDEO missing"),
+         Case("extract", ["{in}/clip.avi", "--out", "{out}/d.csv"], "--object-track", "--object-track missing"),
+         Case("extract", ["{in}/nothere.avi"] + O[1:], "nothere.avi", "VIDEO not there"),
+         Case("extract", ["{in}/adir"] + O[1:], "VIDEO", "VIDEO is a folder")]
+    C += _numbers("extract", O, "--max-gap", ["-1", "x", "1.5"])
+    C += _unwritable("extract", E, "--out", ".csv")
+    C += [Case("extract", E + ["--out", "{out}/demo.ts"], "--out", "--out .ts")]
+    C += _unwritable("extract", O, "--json", ".json")
+    for name in ("nonnumber", "backwards", "columns", "partial", "one", "zeroquat", "empty", "pickle"):
+        argv = list(O)
+        argv[2] = "{in}/track_%s.csv" % name
+        C.append(Case("extract", argv, f"track_{name}", f"--object-track {name}"))
+    C += [Case("extract", O[:2] + ["{in}/nothere.csv"] + O[3:], "--object-track", "--object-track not there"),
+          Case("extract", O[:2] + ["{in}/cal.yaml"] + O[3:], "--object-track", "--object-track not .csv")]
+    for name in ("fx", "unknown", "pose", "random", "syntax", "offset", "depth", "pickle"):
+        argv = list(O)
+        argv[4] = "{in}/cal_%s.yaml" % name
+        C.append(Case("extract", argv, f"cal_{name}", f"--calibration {name}"))
+    C += [Case("extract", O[:4] + ["{in}/nothere.yaml"] + O[5:], "--calibration", "--calibration not there"),
+          Case("extract", O[:4] + ["{in}/track.csv"] + O[5:], "--calibration", "--calibration not .yaml"),
+          Case("extract", O + ["--timestamps", "{in}/nothere.txt"], "--timestamps", "--timestamps not there"),
+          Case("extract", O + ["--depth", "{in}/nothere"], "--depth", "--depth not there"),
+          Case("extract", O + ["--depth", "{in}/afile"], "--depth", "--depth a file")]
+    # these open the video: they need the [video] extra
+    V = dict(needs_video=True)
+    C += [Case("extract", ["{in}/notavideo.avi"] + O[1:], "notavideo.avi", "VIDEO not a video", **V),
+          Case("extract", O[:4] + ["{in}/cal_size.yaml"] + O[5:], "640x48", "VIDEO of another size", **V),
+          Case("extract", O + ["--timestamps", "{in}/ts_count.txt"], "ts_count", "--timestamps too few", **V),
+          Case("extract", O + ["--timestamps", "{in}/ts_backwards.txt"], "ts_backwards",
+               "--timestamps backwards", **V),
+          Case("extract", O + ["--timestamps", "{in}/ts_nonnumber.txt"], "ts_nonnumber",
+               "--timestamps not numbers", **V),
+          Case("extract", O + ["--timestamps", "{in}/ts_binary.txt"], "ts_binary", "--timestamps binary", **V),
+          Case("extract", O + ["--depth", "{in}/depth_none"], "depth_none", "--depth no images", **V),
+          Case("extract", O + ["--depth", "{in}/depth_count"], "depth_count", "--depth too few", **V),
+          Case("extract", O + ["--depth", "{in}/depth_size"], "0000.png", "--depth of another size", **V),
+          Case("extract", O + ["--depth", "{in}/depth_colour"], "0000.png", "--depth in colour", **V)]
+    R = ["--video", "{in}/clip.avi", "--object-track", "{in}/track.csv", "--camera-calibration", "{in}/cal.yaml",
+         "--no-meshcat", "--plan-only"]
+    C += [Case("reproduce", ["--no-meshcat"], "DEMO", "neither DEMO nor --video"),
+          Case("reproduce", ["{in}/good.csv"] + R, "both", "DEMO and --video"),
+          Case("reproduce", ["{in}/good.csv", "--depth", "{in}/adir", "--no-meshcat"], "--depth",
+               "--depth without --video"),
+          Case("reproduce", R[:2] + R[4:], "--object-track", "--video without --object-track"),
+          Case("reproduce", R[:5] + ["{in}/cal_fx.yaml"] + R[6:], "cal_fx", "--camera-calibration fx"),
+          Case("reproduce", R[:3] + ["{in}/track_backwards.csv"] + R[4:], "track_backwards",
+               "--object-track backwards"),
+          Case("reproduce", R + ["--max-gap", "-2"], "--max-gap", "--max-gap -2"),
+          Case("reproduce", ["--video", "{in}/notavideo.avi"] + R[2:], "notavideo.avi", "--video not a video", **V)]
     return C
 
 
@@ -629,6 +744,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")
     chosen = [c for c in cases() if not args.only or any(t in c.id() for t in args.only)]
+    if not have_video_extra():
+        skipped = [c for c in chosen if c.needs_video]
+        chosen = [c for c in chosen if not c.needs_video]
+        if skipped:
+            print(f"{len(skipped)} cases skipped: they open a video and the [video] extra is not installed",
+                  file=sys.stderr)
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["D2A_CACHE_DIR"] = str(Path(tmp) / "cache")
         inputs = make_inputs(Path(tmp) / "in")

@@ -13,6 +13,9 @@ import pytest
 import fuzz_apps
 
 CASES = fuzz_apps.cases()
+NO_VIDEO = pytest.mark.skip(reason="opens a video: the [video] extra (OpenCV, MediaPipe) is not installed")
+PARAMS = [pytest.param(c, marks=NO_VIDEO) if c.needs_video and not fuzz_apps.have_video_extra() else c
+          for c in CASES]
 
 
 @pytest.fixture(scope="module")
@@ -28,11 +31,11 @@ def _cache(tmp_path, monkeypatch):
 def test_every_app_has_cases():
     apps = {c.app for c in CASES}
     assert apps >= {"classify", "bench_dtw", "train_residual", "experiments", "step_response",
-                    "track_trajectory", "show_scene", "bench_sim"}
+                    "track_trajectory", "show_scene", "bench_sim", "extract"}
     assert len(CASES) >= 200 and len({c.id() for c in CASES}) >= 150
 
 
-@pytest.mark.parametrize("case", CASES, ids=[f"{i:03d}-{c.id()}" for i, c in enumerate(CASES)])
+@pytest.mark.parametrize("case", PARAMS, ids=[f"{i:03d}-{c.id()}" for i, c in enumerate(CASES)])
 def test_bad_input_is_refused(case, inputs, tmp_path):
     r = fuzz_apps.run_case(case, inputs, tmp_path / "out")
     assert r["outcome"] == "ok", r
