@@ -107,7 +107,7 @@ def run_extraction(inputs, track, calibration, max_gap, quiet=False):
     progress = None
     if not quiet:
         from tqdm import tqdm
-        progress = lambda **kw: tqdm(desc="frames", unit="frame", file=sys.stderr, **kw)  # noqa: E731
+        progress = lambda **kw: tqdm(desc="frames", unit="frame", **{"file": sys.stderr, **kw})  # noqa: E731
     return extract(inputs, track, calibration, max_gap=max_gap, progress=progress)
 
 

@@ -357,3 +357,22 @@ def test_a_rendered_recording_goes_to_the_robot(tmp_path, capsys):
     a, b = json.loads(plan.read_text()), json.loads(one.read_text())
     assert a["parameters"] == b["parameters"] and b["extraction"]["frames"] == s["frames"]
     assert b["file"] == str(r["video"])
+
+
+@needs_extra
+def test_depth_images_of_a_rendered_recording_give_the_drawn_depth(tmp_path):
+    """The depth path end to end: the renderer paints the flat drawn hand at the mean
+    depth of the synthetic wrist and index knuckle (0.2 m further than in D: its camera is
+    0.60 m up, D's 0.40 m); the extracted wrist lies on that plane within 5 mm."""
+    from frontend.video.align import read_object_track
+    from frontend.video.extract import extract, open_inputs
+    from tools.render_hand_video import render_recording
+    r = render_recording(tmp_path / "rec", "pick_and_place", seed=0, max_frames=45, depth=True)
+    cal = load_video_calibration(r["calibration"])
+    got = extract(open_inputs(r["video"], cal, depth=r["depth"]), read_object_track(r["track"]), cal)
+    assert got.depth and got.detected.mean() > 0.9
+    demo, truth = got.demonstration, r["demo"]
+    wrist_z, knuckle_z = (np.interp(demo.t, truth.t, truth.values[:, CHANNELS.index(c)])
+                          for c in ("wrist_z", "index_mcp_z"))
+    plane = 0.5 * (wrist_z + knuckle_z)
+    np.testing.assert_allclose(demo.channel("wrist_z")[got.detected], plane[got.detected], atol=5e-3)

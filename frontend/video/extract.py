@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -44,19 +45,24 @@ class NoHandDetected(ValueError):
 
 @contextlib.contextmanager
 def _quiet_native_stderr():
-    """Silence what native libraries (FFmpeg, TFLite) write to file descriptor 2 while
-    probing files, so that a refused input is reported in one line."""
+    """Silence what native libraries (FFmpeg, TFLite, MediaPipe's graph threads) write to
+    file descriptor 2, so that a refused input is reported in one line; yields a text stream
+    on the original standard error (for a progress bar), or None where fd 2 cannot be
+    duplicated."""
+    sys.stderr.flush()
     try:
         fd = os.dup(2)
     except OSError:
-        yield
+        yield None
         return
     try:
-        with open(os.devnull, "w") as null:
+        with open(os.devnull, "w") as null, os.fdopen(os.dup(fd), "w") as original:
             os.dup2(null.fileno(), 2)
             try:
-                yield
+                yield original
             finally:
+                original.flush()
+                sys.stderr.flush()
                 os.dup2(fd, 2)
     finally:
         os.close(fd)
@@ -174,16 +180,13 @@ class HandDetector:
 
     def __init__(self, detector_config):
         _, hands = require_extra()
-        with _quiet_native_stderr():   # TFLite's and MediaPipe's start-up lines
-            self._hands = hands.Hands(static_image_mode=False, max_num_hands=1,
-                                      model_complexity=detector_config.model_complexity,
-                                      min_detection_confidence=detector_config.min_detection_confidence,
-                                      min_tracking_confidence=detector_config.min_tracking_confidence)
+        self._hands = hands.Hands(static_image_mode=False, max_num_hands=1,
+                                  model_complexity=detector_config.model_complexity,
+                                  min_detection_confidence=detector_config.min_detection_confidence,
+                                  min_tracking_confidence=detector_config.min_tracking_confidence)
 
     def detect(self, rgb):
-        with _quiet_native_stderr():   # TFLite announces its delegates when a model first runs
-            result = self._hands.process(rgb)
-        return observation_from_result(result)
+        return observation_from_result(self._hands.process(rgb))
 
     def close(self):
         self._hands.close()
@@ -256,52 +259,55 @@ def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *
             max_gap: int = DEFAULT_MAX_GAP, progress=None) -> Extraction:
     """Run the pipeline over every frame of ``inputs`` (see the module's docstring).
 
-    ``progress``: a callable ``progress(total=...)`` returning a tqdm-like bar (``update``,
-    ``close``), or None. ValueError for long gaps, no hand, timestamps that do not increase
+    ``progress``: a callable ``progress(total=..., file=...)`` returning a tqdm-like bar
+    (``update``, ``close``; ``file``: the standard error stream to draw on, since what native
+    code writes to it is silenced meanwhile), or None. ValueError for long gaps, no hand, timestamps that do not increase
     or disagree with the frames, and frames outside the track only."""
     cv2, _ = require_extra()
     k = calibration.intrinsics
     X_TC = calibration.X_TC_matrix().GetAsMatrix4()
     X_DT = calibration.X_DT_matrix().GetAsMatrix4()
     hands, t_container, frame_ms, detect_ms = [], [], [], []
-    bar = progress(total=inputs.n_frames or None) if progress else None
     cap = cv2.VideoCapture(str(inputs.video))
     try:
-        with HandDetector(calibration.detector) as detector:
-            while True:
-                t0 = time.perf_counter()
-                ok, frame = cap.read()
-                if not ok:
-                    break
-                i = len(hands)
-                if frame.shape[:2] != (k.height, k.width):
-                    raise ValueError(f"{inputs.video}, frame {i}: {frame.shape[1]}x{frame.shape[0]} px, "
-                                     f"expected {k.width}x{k.height}")
-                t_container.append(cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
-                rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
-                t1 = time.perf_counter()
-                observation = detector.detect(rgb)
-                detect_ms.append((time.perf_counter() - t1) * 1e3)
-                if observation is None:
-                    hands.append(np.full(len(HAND_CHANNELS), np.nan))
-                else:
-                    if inputs.depth_files is not None:
-                        if i >= len(inputs.depth_files):
-                            raise ValueError(f"{inputs.video}: more frames than the {len(inputs.depth_files)} "
-                                             "depth images")
-                        depth_m = read_depth_image(cv2, inputs.depth_files[i], (k.height, k.width),
-                                                   calibration.depth_unit)
-                        p_C = camera_points_from_depth(observation, depth_m, k, calibration.depth_window)
+        with _quiet_native_stderr() as stderr, HandDetector(calibration.detector) as detector:
+            bar = progress(total=inputs.n_frames or None, file=stderr or sys.stderr) if progress else None
+            try:
+                while True:
+                    t0 = time.perf_counter()
+                    ok, frame = cap.read()
+                    if not ok:
+                        break
+                    i = len(hands)
+                    if frame.shape[:2] != (k.height, k.width):
+                        raise ValueError(f"{inputs.video}, frame {i}: {frame.shape[1]}x{frame.shape[0]} px, "
+                                         f"expected {k.width}x{k.height}")
+                    t_container.append(cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
+                    rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+                    t1 = time.perf_counter()
+                    observation = detector.detect(rgb)
+                    detect_ms.append((time.perf_counter() - t1) * 1e3)
+                    if observation is None:
+                        hands.append(np.full(len(HAND_CHANNELS), np.nan))
                     else:
-                        p_C = camera_points_from_hand_model(observation, k)
-                    hands.append(hand_channels(p_C, X_TC, X_DT))
-                frame_ms.append((time.perf_counter() - t0) * 1e3)
+                        if inputs.depth_files is not None:
+                            if i >= len(inputs.depth_files):
+                                raise ValueError(f"{inputs.video}: more frames than the "
+                                                 f"{len(inputs.depth_files)} depth images")
+                            depth_m = read_depth_image(cv2, inputs.depth_files[i], (k.height, k.width),
+                                                       calibration.depth_unit)
+                            p_C = camera_points_from_depth(observation, depth_m, k, calibration.depth_window)
+                        else:
+                            p_C = camera_points_from_hand_model(observation, k)
+                        hands.append(hand_channels(p_C, X_TC, X_DT))
+                    frame_ms.append((time.perf_counter() - t0) * 1e3)
+                    if bar is not None:
+                        bar.update(1)
+            finally:
                 if bar is not None:
-                    bar.update(1)
+                    bar.close()
     finally:
         cap.release()
-        if bar is not None:
-            bar.close()
     n = len(hands)
     if n < 2:
         raise ValueError(f"{inputs.video}: {n} frame(s) decoded, at least 2 are needed")
