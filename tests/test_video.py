@@ -306,7 +306,7 @@ def test_a_missing_extra_exits_2_with_the_install_command(tmp_path):
                               timeout=120)
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error: the video front end needs OpenCV and MediaPipe")
+        assert len(lines) == 1 and lines[0].startswith("error: the video front end needs OpenCV and MediaPipe, which cannot be imported")
         assert "pip install -e '.[video]'" in lines[0]
     assert not (tmp_path / "d.csv").exists()
     # apps.reproduce --video says the same

@@ -34,8 +34,7 @@ def require_extra():
     try:
         import cv2
         from mediapipe.python.solutions import hands
-    except ImportError as e:
-        name = getattr(e, "name", None) or str(e)
-        raise MissingExtra(f"the video front end needs OpenCV and MediaPipe, which are not installed "
-                           f"({name} cannot be imported): {EXTRA_HINT}") from None
+    except ImportError as e:   # not installed, or a system library missing (OpenCV: libGL.so.1)
+        raise MissingExtra(f"the video front end needs OpenCV and MediaPipe, which cannot be imported "
+                           f"({' '.join(str(e).split())}): {EXTRA_HINT}") from None
     return cv2, hands
