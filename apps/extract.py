@@ -22,6 +22,10 @@ quaternion, scalar first); --calibration, a YAML file (models/calibration/kinect
 the default, documents every field); --depth, a folder of 16-bit depth images aligned to
 the colour frames, one per frame in file-name order.
 
+To try it without a camera, render a recording (a drawn hand, not real footage):
+python tools/render_hand_video.py out/rendered, then give it out/rendered/video.avi,
+--object-track out/rendered/track.csv and --calibration out/rendered/calibration.yaml.
+
 Needs the optional extra: pip install -e '.[video]' (exit status 2 with that advice
 when it is missing). Exit status: 0 written, 2 bad input (nothing written), 130
 interrupted.
@@ -46,7 +50,7 @@ def add_video_arguments(p, *, video_positional: bool, calibration_flag: str = "-
     else:
         p.add_argument("--video", metavar="VIDEO", help="a colour video of the demonstration instead of DEMO "
                        "(with --object-track; needs the [video] extra)")
-    p.add_argument("--object-track", metavar="MOCAP.csv",
+    p.add_argument("--object-track", metavar="MOCAP.csv", required=video_positional,
                    help="the object's motion-capture track (t, obj_x..obj_qz; s, m, table frame)")
     p.add_argument(calibration_flag, dest="camera_calibration", metavar="FILE.yaml",
                    help="the camera's calibration: intrinsics, pose in the table frame, clock offset "
@@ -130,6 +134,7 @@ def build_parser():
 
 
 def main_impl(argv=None):
+    from frontend.video.calibration import EXAMPLE_CALIBRATION
     args = build_parser().parse_args(argv)
     out = prepare_output(args.out, "--out", suffixes=OUT_SUFFIXES)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
@@ -152,7 +157,7 @@ def main_impl(argv=None):
     print(f"demonstration written to {out}")
     if json_path:
         write_json(json_path, dict(video=str(args.video), object_track=str(args.object_track),
-                                   calibration=str(args.camera_calibration or "default"), out=str(out),
+                                   calibration=str(args.camera_calibration or EXAMPLE_CALIBRATION), out=str(out),
                                    max_gap=args.max_gap, wall_s=time.perf_counter() - t0,
                                    track_samples=int(len(track.t)), track_lost_samples=int(track.n_lost),
                                    track_rate_hz=1.0 / track.period, **extraction.summary()))

@@ -376,3 +376,27 @@ def test_depth_images_of_a_rendered_recording_give_the_drawn_depth(tmp_path):
                           for c in ("wrist_z", "index_mcp_z"))
     plane = 0.5 * (wrist_z + knuckle_z)
     np.testing.assert_allclose(demo.channel("wrist_z")[got.detected], plane[got.detected], atol=5e-3)
+
+
+@needs_extra
+def test_ctrl_c_during_extraction_exits_130_and_writes_nothing(tmp_path):
+    """A real SIGINT while the frames are processed (the progress bar is showing)."""
+    import os
+    import signal
+    import time
+
+    from tools.render_hand_video import render_recording
+    r = render_recording(tmp_path / "rec", "pick_and_place", seed=0)
+    out = tmp_path / "out" / "demo.csv"
+    p = subprocess.Popen([sys.executable, "-m", "apps.extract", str(r["video"]), "--object-track", str(r["track"]),
+                          "--calibration", str(r["calibration"]), "--out", str(out), "--json", str(tmp_path / "s.json")],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0, seen = time.monotonic(), ""
+    while "frames:" not in seen and time.monotonic() - t0 < 120:
+        seen += os.read(p.stderr.fileno(), 4096).decode(errors="replace")
+    assert "frames:" in seen, seen
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "interrupted" in err
+    assert not out.parent.exists() and not (tmp_path / "s.json").exists()

@@ -23,7 +23,7 @@ import os
 import sys
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -212,7 +212,6 @@ class Extraction:
     timestamps: str = "container"
     depth: bool = False
     filled_values: int = 0
-    notes: list = field(default_factory=list)
 
     def summary(self) -> dict:
         """JSON-able figures: frames, the share with a detected hand, per-frame times."""
