@@ -245,8 +245,9 @@ def make_inputs(d: Path) -> Path:
 
 
 def have_video_extra() -> bool:
-    import importlib.util
-    return all(importlib.util.find_spec(m) is not None for m in ("cv2", "mediapipe"))
+    """OpenCV and MediaPipe import (the [video] extra)."""
+    from frontend.video import extra_available
+    return extra_available()
 
 
 def _video_inputs(d: Path, evil: bytes) -> None:
@@ -748,7 +749,7 @@ def main(argv=None) -> int:
         skipped = [c for c in chosen if c.needs_video]
         chosen = [c for c in chosen if not c.needs_video]
         if skipped:
-            print(f"{len(skipped)} cases skipped: they open a video and the [video] extra is not installed",
+            print(f"{len(skipped)} cases skipped: they open a video and the [video] extra cannot be imported",
                   file=sys.stderr)
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["D2A_CACHE_DIR"] = str(Path(tmp) / "cache")

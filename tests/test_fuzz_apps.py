@@ -13,7 +13,7 @@ import pytest
 import fuzz_apps
 
 CASES = fuzz_apps.cases()
-NO_VIDEO = pytest.mark.skip(reason="opens a video: the [video] extra (OpenCV, MediaPipe) is not installed")
+NO_VIDEO = pytest.mark.skip(reason="opens a video: the [video] extra (OpenCV, MediaPipe) cannot be imported")
 PARAMS = [pytest.param(c, marks=NO_VIDEO) if c.needs_video and not fuzz_apps.have_video_extra() else c
           for c in CASES]
 

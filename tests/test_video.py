@@ -5,7 +5,6 @@ MediaPipe; the tests that run the real model (MediaPipe Hands on frames rendered
 OpenCV) skip with a reason when the [video] extra is not installed.
 """
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 
 from classification.schema import CHANNELS, HAND_CHANNELS, DemonstrationError
+from frontend.video import extra_available
 from frontend.video.align import latest_sample_indices, parse_object_track, sample_track
 from frontend.video.calibration import EXAMPLE_CALIBRATION, CameraIntrinsics, load_video_calibration
 from frontend.video.landmarks import (back_project, camera_points_from_depth, camera_points_from_hand_model,
@@ -24,9 +24,8 @@ from frontend.video.landmarks import (back_project, camera_points_from_depth, ca
                                       observation_from_result)
 
 ROOT = Path(__file__).resolve().parents[1]
-HAVE_EXTRA = all(importlib.util.find_spec(m) is not None for m in ("cv2", "mediapipe"))
-needs_extra = pytest.mark.skipif(not HAVE_EXTRA, reason="the [video] extra (OpenCV, MediaPipe) is not installed: "
-                                                        "pip install -e '.[video]'")
+needs_extra = pytest.mark.skipif(not extra_available(), reason="the [video] extra (OpenCV, MediaPipe) cannot be "
+                                                               "imported: pip install -e '.[video]'")
 
 # A 640 x 480 camera with f = 500 px and the principal point at the image centre.
 K = CameraIntrinsics(width=640, height=480, fx=500.0, fy=500.0, cx=319.5, cy=239.5)

@@ -38,3 +38,12 @@ def require_extra():
         raise MissingExtra(f"the video front end needs OpenCV and MediaPipe, which cannot be imported "
                            f"({' '.join(str(e).split())}): {EXTRA_HINT}") from None
     return cv2, hands
+
+
+def extra_available() -> bool:
+    """Whether :func:`require_extra` succeeds (imports OpenCV and MediaPipe: about a second)."""
+    try:
+        require_extra()
+    except MissingExtra:
+        return False
+    return True
