@@ -103,7 +103,8 @@ def source_of(args) -> str:
 def check_inputs(args):
     """Everything that can be refused before any work: the demonstration (or the
     recording, extracted here: its errors are bad input too), the calibration,
-    the model file and the outputs. Returns (demo, calibration)."""
+    the model file and the outputs. Returns (demo, calibration, extraction):
+    the last is the extraction's summary (a dict) for a recording, else None."""
     from frontend import pipeline
     video = getattr(args, "video", None)
     if (args.demo is None) == (video is None):
@@ -121,7 +122,7 @@ def check_inputs(args):
         input_file(args.model, "--model")
     calibration = load_calibration(args.calibration)
     if video is None:
-        return pipeline.read_demonstration(args.demo, max_gap=getattr(args, "max_gap", None)), calibration
+        return pipeline.read_demonstration(args.demo, max_gap=getattr(args, "max_gap", None)), calibration, None
     from apps.extract import check_video_inputs, describe, run_extraction
     inputs, track, camera = check_video_inputs(args, video, "--camera-calibration", "--video")
     try:
@@ -129,18 +130,18 @@ def check_inputs(args):
     except ValueError as e:   # no hand, long gaps, timestamps, frames outside the track
         raise UsageError(" ".join(str(e).split())) from None
     print(describe(extraction, video))
-    args.extraction = extraction.summary()
-    return extraction.demonstration, calibration
+    return extraction.demonstration, calibration, extraction.summary()
 
 
 def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
-              calibration=None) -> dict:
+              calibration=None, extraction=None) -> dict:
     """The pipeline for parsed ``args``; ``truth`` (task parameters in the
-    world) lays the scene out when known (synthetic demonstrations)."""
+    world) lays the scene out when known (synthetic demonstrations);
+    ``extraction``: the summary of a recording's extraction, reported."""
     from frontend import pipeline
     t0 = time.perf_counter()
     if demo is None:
-        demo, calibration = check_inputs(args)
+        demo, calibration, extraction = check_inputs(args)
     classifier = classifier or pipeline.load_classifier(
         args.model, progress=lambda m: print(m, file=sys.stderr))
     result = pipeline.classify(classifier, demo)
@@ -158,8 +159,8 @@ def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
     planned = dict(file=source_of(args), label=label, probabilities=result.probabilities,
                    task=task, overridden=args.task is not None,
                    parameters=pipeline.parameters_as_json(estimate))
-    if getattr(args, "extraction", None) is not None:
-        planned["extraction"] = args.extraction
+    if extraction is not None:
+        planned["extraction"] = extraction
     if args.plan_only:
         print(f"planned {task} (not simulated)")
         return dict(planned, success=None, steps=0, wall_s=time.perf_counter() - t0)
@@ -175,13 +176,13 @@ def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
 def main_impl(argv=None):
     from frontend.pipeline import LowConfidence
     args = build_parser().parse_args(argv)
-    demo, calibration = check_inputs(args)
+    demo, calibration, extraction = check_inputs(args)
     meshcat = None
     if (not args.no_meshcat or args.record) and not args.plan_only:
         meshcat = start_meshcat(args.host)
         frame_work_cell(meshcat)
     try:
-        outcome = reproduce(args, meshcat=meshcat, demo=demo, calibration=calibration)
+        outcome = reproduce(args, meshcat=meshcat, demo=demo, calibration=calibration, extraction=extraction)
     except LowConfidence as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_LOW_CONFIDENCE
