@@ -399,3 +399,32 @@ def test_ctrl_c_during_extraction_exits_130_and_writes_nothing(tmp_path):
     assert p.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "interrupted" in err
     assert not out.parent.exists() and not (tmp_path / "s.json").exists()
+
+
+@needs_extra
+def test_sidecar_timestamps_and_the_clock_offset(tmp_path):
+    """Timestamps from a sidecar file, 10.5 s plus 4 ms late on the video's clock, with
+    clock_offset -10.5 s: frame k is at k/30 + 0.004 s on the track's clock, between the
+    renderer's samples at k/30 (index 4k + 1: the track starts at -1/120 s) and k/30 + 1/120,
+    so it takes sample 4k + 1. Without the offset the track has ended long before."""
+    from frontend.video.align import read_object_track
+    from frontend.video.extract import extract, open_inputs
+    from tools.render_hand_video import render_recording
+    r = render_recording(tmp_path / "rec", "pick_and_place", seed=0, max_frames=30)
+    track = read_object_track(r["track"])
+    cal = load_video_calibration(r["calibration"])
+    base = extract(open_inputs(r["video"], cal), track, cal)
+    sidecar = tmp_path / "t.txt"
+    sidecar.write_text("t\n" + "\n".join(repr(k / 30.0 + 10.504) for k in range(30)) + "\n")
+    late = load_video_calibration(data=Path(r["calibration"]).read_text().replace("clock_offset: 0.0",
+                                                                                  "clock_offset: -10.5"))
+    got = extract(open_inputs(r["video"], late, timestamps=sidecar), track, late)
+    assert got.timestamps == "sidecar" and base.timestamps == "container"
+    np.testing.assert_allclose(got.demonstration.t, np.arange(30) / 30.0, atol=1e-9)
+    n_hand = len(HAND_CHANNELS)
+    np.testing.assert_array_equal(got.demonstration.values[:, :n_hand], base.demonstration.values[:, :n_hand])
+    q = track.values[4 * np.arange(30) + 1]
+    q[:, 3:] /= np.linalg.norm(q[:, 3:], axis=1, keepdims=True)
+    np.testing.assert_allclose(got.demonstration.values[:, n_hand:], q, atol=1e-12)
+    with pytest.raises(ValueError, match="no frame lies within the object track"):
+        extract(open_inputs(r["video"], cal, timestamps=sidecar), track, cal)
