@@ -5,6 +5,16 @@
         lambda, big + decayed, small + decayed, small + constant (mean +- std
         over seeds). Trains one TD3 run per condition and seed (training.train;
         the same command again skips finished runs and resumes the others).
+    python -m apps.experiments sweep models/training/sweep_example.yaml --out runs/sweep
+        The training runs of a sweep spec (training.sweep: a base training config,
+        named conditions and a grid of overrides, one sweep seed from which every
+        run's seed derives), each an idempotent run folder under --out.
+
+    fig63 and sweep run their trials as Ray tasks (the [ray] extra) on a local Ray
+    instance (--num-cpus, default all local CPUs) or an existing cluster
+    (--address); Ctrl-C cancels the running trials, which checkpoint, and keeps the
+    finished ones; the same command again skips finished trials and resumes the rest.
+
     python -m apps.experiments fig64 --policy models/policies/residual.pt --out runs/fig64
         Figure 6.4: a_n and a_l per learning step in one successful episode.
     python -m apps.experiments curve --run runs/residual --out runs/residual/curve.png
@@ -95,37 +105,73 @@ def check_trials(out: Path, spec_trials) -> dict:
     return status
 
 
-def run_trials(out: Path, spec_trials, status: dict) -> None:
-    """Train the trials that are not finished yet (serially, in this process); tqdm over
-    trials. Ctrl-C: the running trial checkpoints, KeyboardInterrupt goes on."""
-    from tqdm import tqdm
-    from training.train import train
-    todo = [t for t in spec_trials if status[t.name] != "finished"]
-    bar = tqdm(total=len(spec_trials), initial=len(spec_trials) - len(todo), unit="trial",
-               desc="trials", file=sys.stderr)
+def run_sweep(args, out: Path, spec_trials, desc: str) -> dict:
+    """Train the trials not finished yet as Ray tasks (training.parallel) on a local Ray
+    instance of --num-cpus CPUs or the cluster at --address; tqdm over finished trials.
+    Ctrl-C: the running trials checkpoint, the finished run folders stay; exit 130."""
+    from training.parallel import ray_session, run_trials
+    flag = "--address" if args.address else "--num-cpus"
     try:
-        for t in todo:
-            train(t.config, out / t.name, progress=False)
-            bar.update(1)
-    finally:
-        bar.close()
+        with ray_session(num_cpus=args.num_cpus, address=args.address, flag=flag) as ray:
+            return run_trials(ray, spec_trials, out, desc=desc)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished trials are kept under {out}; run the same command again "
+              "to resume the others", file=sys.stderr)
+        raise
+
+
+def add_ray_arguments(p) -> None:
+    p.add_argument("--num-cpus", type=int_in(1, 4096), default=None,
+                   help="CPUs of the local Ray instance the app starts (default: all local CPUs); "
+                        "a trial takes td3.n_envs of them")
+    p.add_argument("--address", default=None,
+                   help="run on an existing Ray cluster instead (e.g. ray://head:10001 or auto); "
+                        "its nodes need this project installed")
+
+
+def sweep(args):
+    """A generic sweep from a spec file (training.sweep.SweepSpec)."""
+    from training.sweep import load_spec, trials
+    input_file(args.spec, "spec", suffixes=(".yaml", ".yml"))
+    out = prepare_output(args.out, "--out", kind="dir")
+    prepare_output(out / "sweep.json", "--out")
+    require_ray_for(args)
+    spec = checked(args.spec, load_spec, args.spec)
+    spec_trials = checked(args.spec, trials, spec)
+    check_trials(out, spec_trials)
+    results = run_sweep(args, out, spec_trials, "trials")
+    from training.train import read_result
+    rows = []
+    for t in spec_trials:
+        r = read_result(out / t.name) or {}
+        rows.append(dict(name=t.name, seed=t.config.seed, skipped=bool(results.get(t.name, {}).get("skipped")),
+                         **{k: r.get(k) for k in ("num_timesteps", "finished", "episodes",
+                                                  "success_rate_last_100_episodes")}))
+    write_json(out / "sweep.json", dict(spec=str(args.spec), sweep_seed=spec.seed, seeds=spec.seeds,
+                                        trials=rows))
+    for r in rows:
+        print(f"{r['name']}: seed {r['seed']}, {r['num_timesteps']} steps, {r['episodes']} episodes, "
+              f"success (last 100) {r['success_rate_last_100_episodes']}"
+              + (" (already finished)" if r["skipped"] else ""))
+    return 0
+
+
+def require_ray_for(args) -> None:
+    from training.parallel import require_ray
+    require_ray("--address" if args.address else "apps.experiments " + args.which)
 
 
 def fig63(args):
     from training.sweep import trial_seeds, trials
     out = prepare_output(args.out, "--out", kind="dir")
+    require_ray_for(args)
     spec_trials = checked("fig63", trials, fig63_spec(args))
     status = check_trials(out, spec_trials)
     bins = np.linspace(0, args.steps, args.bins + 1)
     for t in spec_trials:        # the finished runs' progress files are checked before any work
         if status[t.name] == "finished":
             read_progress(out / t.name / "progress.csv")
-    try:
-        run_trials(out, spec_trials, status)
-    except KeyboardInterrupt:
-        print(f"interrupted: finished trials are kept under {out}; run the same command again "
-              "to resume the others", file=sys.stderr)
-        raise
+    run_sweep(args, out, spec_trials, "fig63 trials")
     curves = {}
     for name in CONDITIONS:
         per_seed = [binned_mean(read_progress(out / t.name / "progress.csv"), "success", bins)
@@ -244,6 +290,11 @@ def main_impl(argv=None):
                    help="training episodes end, a success, this deep in the hole (m)")
     a.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=0.008, help="m")
     a.add_argument("--out", default="runs/fig63")
+    add_ray_arguments(a)
+    w = sub.add_parser("sweep", help="the training runs of a sweep spec (training.sweep), on Ray")
+    w.add_argument("spec", metavar="SPEC.yaml", help="sweep spec: seed, seeds, base, conditions, grid")
+    w.add_argument("--out", required=True, help="sweep folder: one run folder per trial, sweep.json")
+    add_ray_arguments(w)
     b = sub.add_parser("fig64", help="a_n and a_l in one successful episode")
     b.add_argument("--policy", required=True, help="weight file (models/policies/*.pt)")
     b.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=0.008, help="m")
@@ -261,6 +312,8 @@ def main_impl(argv=None):
         return curve(args)
     if args.which == "fig63":
         return fig63(args)
+    if args.which == "sweep":
+        return sweep(args)
     input_file(args.policy, "--policy", suffixes=(".pt",))
     prepare_output(args.out, "--out", kind="dir")
     return fig64(args)

@@ -4,6 +4,7 @@ with the residual policies and the geometry options of the thesis.
 
     python -m apps.insert --policy nominal --episodes 20 --seed 0 --json out.json
     python -m apps.insert --policy spiral --hole-xy-error 0.008 --episodes 100
+    python -m apps.insert --policy spiral --episodes 100 --workers 2    # 2 Ray workers
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import sys
 from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, checked, float_in,
                          input_file, length_m, positive_int, prepare_output, run_main, seed,
                          serve_until_interrupted, start_meshcat, write_json)
-from apps.run_task import print_summary
+from apps.run_task import add_workers_argument, check_workers, print_summary, ray_session_for
 
 
 def build_parser():
@@ -42,6 +43,7 @@ def build_parser():
                    help="lambda in region III (region mode) or everywhere (constant mode)")
     p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the hole's walls (default: the PegHoleScene default)")
+    add_workers_argument(p)
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -88,14 +90,14 @@ def make_task_config(args):
         scenario=dataclasses.replace(config.scenario, scene=scene)).validate())
 
 
-def run_policy(args, name, meshcat=None):
+def run_policy(args, name, meshcat=None, ray=None):
     """Run args.episodes seeded episodes with one policy; return the summary."""
     from apps.run_task import run_episodes, summarize
     config = make_task_config(args)
     records, interrupted = run_episodes(
         "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
         meshcat=meshcat, record=args.record, desc=name.split("/")[-1],
-        residual_actor=load_residual(name))
+        workers=args.workers, ray=ray, residual_actor=load_residual(name))
     if not records:
         raise KeyboardInterrupt
     return dict(policy=name, preset=args.preset, friction=args.friction,
@@ -116,14 +118,16 @@ def main_impl(argv=None):
         make_policy(name, make_task_config(args))
     if args.record and len(names) > 1:
         raise UsageError("--record takes one policy")
+    check_workers(args)
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     summaries = []
-    for name in names:
-        summary = run_policy(args, name, meshcat)
-        summaries.append(summary)
-        print_summary(name, summary)
-        if summary.get("interrupted"):
-            break
+    with ray_session_for(args) as ray:
+        for name in names:
+            summary = run_policy(args, name, meshcat, ray)
+            summaries.append(summary)
+            print_summary(name, summary)
+            if summary.get("interrupted"):
+                break
     if json_path:
         write_json(json_path, summaries[0] if len(summaries) == 1 else
                    {"seed": args.seed, "n_episodes": args.episodes, "policies": summaries})

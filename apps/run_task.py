@@ -3,6 +3,7 @@
     python -m apps.run_task pick_and_place --episodes 100 --seed 0 --json out/pp.json
     python -m apps.run_task pick_and_place --pose-error 0.005 --yaw-error 0.0873 --record pp.html
     python -m apps.run_task peg_in_hole --pose-error 0.008 --episodes 20
+    python -m apps.run_task screw --episodes 100 --workers 2     # 2 Ray workers
 
 The task's shipped scenario (models/scenarios/TASK.yaml) is the default
 configuration; --scenario takes another file of the same task. --pose-error
@@ -17,7 +18,7 @@ import time
 import numpy as np
 
 from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, checked, float_in,
-                         input_file, length_m, positive_int, prepare_output, run_main,
+                         input_file, int_in, length_m, positive_int, prepare_output, run_main,
                          save_replay, seed, serve_until_interrupted, start_meshcat, write_json)
 
 # Which config fields --pose-error and --yaw-error set, per task.
@@ -42,12 +43,19 @@ def build_parser():
                    help="bound (rad) of the uniform yaw-estimate error")
     p.add_argument("--horizon", type=positive_int, default=None,
                    help="learning steps per episode")
+    add_workers_argument(p)
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--graphviz", metavar="PATH.dot", help="write the task's diagram as Graphviz")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
     return p
+
+
+def add_workers_argument(p):
+    p.add_argument("--workers", type=int_in(1, 1024), default=1,
+                   help="episodes in parallel on a local Ray instance of N CPUs (needs the [ray] "
+                        "extra; default 1: serial, in this process); the same records, in seed order")
 
 
 def task_config(args):
@@ -89,11 +97,35 @@ def summarize(records, interrupted=False) -> dict:
     return out
 
 
+def check_workers(args) -> None:
+    """--workers N > 1 needs Ray (the optional extra) and no Meshcat; checked before any work."""
+    if args.workers > 1:
+        if args.meshcat or args.record:
+            raise UsageError("--workers > 1 runs episodes in other processes: no --meshcat or --record")
+        from training.parallel import require_ray
+        require_ray("--workers")
+
+
+def ray_session_for(args):
+    """A Ray session for --workers N > 1 (a local instance of N CPUs), else a no-op."""
+    import contextlib
+    if args.workers <= 1:
+        return contextlib.nullcontext(None)
+    from training.parallel import ray_session
+    return ray_session(num_cpus=args.workers, flag="--workers")
+
+
 def run_episodes(task, config, episodes, seed, *, policy=None, meshcat=None, record=None,
-                 desc=None, **builder_options):
+                 desc=None, workers=1, ray=None, **builder_options):
     """Run ``episodes`` seeded episodes (seed + i); returns (records,
     interrupted). With ``record`` (an HTML path) the Meshcat recording of all
-    episodes is written as a replay; Ctrl-C stops after the finished ones."""
+    episodes is written as a replay; Ctrl-C stops after the finished ones.
+    ``workers`` > 1: across that many Ray actors of the session ``ray``
+    (training.parallel); the records are the serial run's, in seed order."""
+    if workers > 1:
+        from training.parallel import run_episodes as run_parallel
+        return run_parallel(ray, task, config, range(seed, seed + episodes), workers, policy=policy,
+                            desc=desc, **builder_options)
     from tqdm import tqdm
     from diagrams.episode import TaskEpisode, run_episode
     episode = TaskEpisode(task, config, meshcat, **builder_options)
@@ -127,6 +159,7 @@ def main_impl(argv=None):
     prepare_output(args.record, "--record", suffixes=(".html",))
     prepare_output(args.graphviz, "--graphviz", suffixes=(".dot",))
     config = task_config(args)
+    check_workers(args)
     if args.graphviz:
         from d2a_io import write_text
         from diagrams.tasks import TASKS
@@ -135,8 +168,10 @@ def main_impl(argv=None):
         print(f"wrote {args.graphviz}")
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     t0 = time.perf_counter()
-    records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
-                                        meshcat=meshcat, record=args.record)
+    with ray_session_for(args) as ray:
+        records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
+                                            meshcat=meshcat, record=args.record,
+                                            workers=args.workers, ray=ray)
     if not records:
         raise KeyboardInterrupt          # nothing finished: run_main exits 130
     summary = dict(task=args.task, seed=args.seed, wall_s=time.perf_counter() - t0,

@@ -202,6 +202,18 @@ def make_inputs(d: Path) -> Path:
                        "tag": "task:\n  scenario:\n    scene: !PickPlaceScene {}\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "binary.yaml").write_bytes(evil)
+    # sweep specs (apps.experiments sweep)
+    (d / "evilsweep" / "seed0").mkdir(parents=True)
+    (d / "evilsweep" / "seed0" / "config.yaml").write_bytes(evil)
+    for name, body in {"sweep_ok": "seeds: 1\n", "sweep_unknown": "sede: 3\n", "sweep_seeds": "seeds: 0\n",
+                       "sweep_field": "conditions:\n  a: {td3.nope: 1}\n",
+                       "sweep_type": "conditions:\n  a: {td3.batch_size: big}\n",
+                       "sweep_base": "base:\n  td3: {learning_rate: -1.0}\n",
+                       "sweep_name": "conditions:\n  ../x: {td3.batch_size: 8}\n",
+                       "sweep_empty": "grid:\n  td3.batch_size: []\n", "sweep_broken": "seeds: [1\n",
+                       "sweep_seed": "seed: -4\n",
+                       "sweep_value": "grid:\n  task.scenario.scene.friction: [0.3, -1.0]\n"}.items():
+        (d / f"{name}.yaml").write_text(body)
     # task scenarios (apps.run_task, insert, export_diagram)
     for name, body in {"scn_unknown": "horizn: 3\n", "scn_tag": "scenario:\n  scene: !Glue {}\n",
                        "scn_type": "horizon: many\n", "scn_range": "pose_error: 5.0\n",
@@ -423,6 +435,21 @@ def cases() -> list:
                "curve --run pickled progress.csv"),
           Case("experiments", ["curve", "--run", "{in}/badprogress", "--bin", "0", "--out", "{out}/c.png"], "--bin",
                "curve --bin 0")]
+    # ---- experiments sweep (training.sweep specs)
+    W = ["--out", "{out}/sw"]
+    C += _numbers("experiments", F, "--num-cpus", ["0", "x"])
+    C += _numbers("experiments", ["sweep", "{in}/sweep_ok.yaml"] + W, "--num-cpus", ["0", "-1"])
+    C += [Case("experiments", ["sweep", "{in}/none.yaml"] + W, "none.yaml", "sweep spec missing"),
+          Case("experiments", ["sweep", "{in}/good.csv"] + W, "good.csv", "sweep spec a CSV"),
+          Case("experiments", ["sweep", "{in}/sweep_ok.yaml", "--out", "{in}/afile"], "--out", "sweep --out a file"),
+          Case("experiments", ["sweep", "{in}/sweep_ok.yaml"], "--out", "sweep without --out"),
+          Case("experiments", ["sweep", "{in}/sweep_ok.yaml", "--out", "{in}/evilsweep"], "config.yaml",
+               "sweep over a trial folder of pickles")]
+    for name, culprit in (("sweep_unknown", "sede"), ("sweep_seeds", "seeds"), ("sweep_field", "td3.nope"),
+                          ("sweep_type", "td3.batch_size"), ("sweep_base", "learning_rate"),
+                          ("sweep_name", "../x"), ("sweep_empty", "grid"), ("sweep_broken", "sweep_broken"),
+                          ("sweep_seed", "seed"), ("sweep_value", "friction")):
+        C.append(Case("experiments", ["sweep", "{in}/%s.yaml" % name] + W, culprit, f"sweep spec {name}"))
     C += _unwritable("experiments", ["curve", "--run", "{in}/badprogress"], "--out", ".png")
     # ---- step_response, track_trajectory (station apps: refused before any simulation)
     C += _numbers("step_response", [], "--kp", ["nan", "-1", "0", "1e9", "x"])
@@ -482,6 +509,11 @@ def cases() -> list:
           Case("insert", ["--policy", "nominal,spiral", "--record", "{out}/r.html"], "--record",
                "--record two policies")]
     C += _unwritable("insert", [], "--json", ".json")
+    # --workers (Ray) in the task runners
+    C += _numbers("run_task", T, "--workers", ["0", "-2", "x", "1.5"])
+    C += _numbers("insert", [], "--workers", ["0", "x"])
+    C += [Case("run_task", T + ["--workers", "2", "--record", "{out}/r.html"], "--workers", "--workers 2 --record"),
+          Case("insert", ["--workers", "2", "--meshcat"], "--workers", "--workers 2 --meshcat")]
     C += _numbers("export_diagram", ["screw", "--out", "{out}/d.dot"], "--depth", ["-1", "x"])
     C += [Case("export_diagram", ["teleporter", "--out", "{out}/d.dot"], "teleporter", "unknown name"),
           Case("export_diagram", ["station", "--out", "{out}/d.dot", "--scenario",

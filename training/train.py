@@ -108,6 +108,8 @@ def make_model(config: TrainConfig, env):
                 target_noise_clip=t.target_noise_clip, seed=config.seed, device="cpu",
                 policy_kwargs=dict(net_arch=dict(pi=list(t.hidden), qf=list(t.critic_hidden)),
                                    features_extractor_class=_features_extractor()))
+    from stable_baselines3.common.logger import Logger
+    model.set_logger(Logger(folder=None, output_formats=[]))   # SB3's default makes a folder in /tmp
     with torch.no_grad():       # the residual starts at exactly zero (Silver et al.)
         for actor in (model.actor, model.actor_target):
             actor.mu[-2].weight.zero_()

@@ -1,0 +1,199 @@
+"""Ray for sweeps and evaluation: training trials and seeded episodes as Ray work.
+
+Ray is an optional extra (``pip install -e '.[ray]'``; the ``ray`` core package,
+about 250 MB installed): :func:`require_ray` says so in one line, checked by the apps
+before any work. :func:`ray_session` starts a local Ray instance (``num_cpus``, default
+all local CPUs) or connects to an existing cluster (``address``); a local instance
+keeps its files in a temporary folder outside the repository, reports no usage
+statistics, prints only errors (workers' output stays in their logs) and is shut down
+on leaving, also on Ctrl-C, so that no process is left behind.
+
+* :func:`run_trials`: ``training.train.train`` for each trial as one Ray task
+  (``td3.n_envs`` CPUs each); the driver shows a tqdm bar over finished trials. On
+  Ctrl-C the running tasks are cancelled: each one's ``train`` checkpoints on the
+  KeyboardInterrupt Ray raises in it, the finished run folders stay as they are, and
+  the next call resumes the others.
+* :func:`run_episodes`: seeded episodes across ``workers`` Ray actors, each owning one
+  ``TaskEpisode`` (built once); the records come back in seed order, equal to the
+  serial run's but for their wall time.
+
+Configs travel as YAML text (``yaml_dump_typed``): Drake's config structs do not pickle.
+"""
+
+import contextlib
+import logging
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EXTRA = "pip install -e '.[ray]'"
+#: Object store of a local instance (bytes): configs, records and results are small.
+OBJECT_STORE_BYTES = 200 * 1024**2
+#: How long cancelled trials get to write their checkpoint (s).
+CANCEL_GRACE_S = 120.0
+
+
+class RayUnavailable(ValueError):
+    """Ray is not installed (the optional extra), or the cluster cannot be reached."""
+
+
+def require_ray(flag: str):
+    """The ``ray`` module; RayUnavailable naming ``flag`` when the extra is missing."""
+    try:
+        import ray
+    except ImportError:
+        raise RayUnavailable(f"{flag} needs Ray, an optional extra: {EXTRA}") from None
+    return ray
+
+
+@contextlib.contextmanager
+def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
+    """A local Ray instance with ``num_cpus`` CPUs (None: all local CPUs), or the cluster at
+    ``address``; shut down (and a local instance's temporary folder removed) on leaving."""
+    ray = require_ray(flag)
+    if ray.is_initialized():            # a caller's session (e.g. a test's): use it as it is
+        yield ray
+        return
+    old = {k: os.environ.get(k) for k in ("RAY_USAGE_STATS_ENABLED", "PYTHONPATH")}
+    os.environ["RAY_USAGE_STATS_ENABLED"] = "0"          # offline: no usage report
+    paths = [str(ROOT)] + ([old["PYTHONPATH"]] if old["PYTHONPATH"] else [])
+    os.environ["PYTHONPATH"] = os.pathsep.join(paths)    # local workers import the project
+    tmp = None
+    kwargs = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.ERROR,
+                  configure_logging=True)
+    try:
+        if address is None:
+            tmp = tempfile.mkdtemp(prefix="d2a-ray-")
+            kwargs.update(num_cpus=num_cpus, object_store_memory=OBJECT_STORE_BYTES, _temp_dir=tmp)
+        else:   # the cluster's nodes need the project (the same commit) installed
+            kwargs.update(address=address)
+        try:
+            ray.init(**kwargs)
+        except (ConnectionError, RuntimeError, ValueError) as e:
+            where = f"--address {address}" if address else "a local Ray instance"
+            raise RayUnavailable(f"{where}: {' '.join(str(e).split())[:300]}") from None
+        yield ray
+    finally:
+        if ray.is_initialized():
+            ray.shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------
+# training trials
+
+
+def _train_task(config_yaml: str, out: str) -> dict:
+    from training.config import load_train_config
+    from training.train import train
+    return train(load_train_config(data=config_yaml), out, progress=False)
+
+
+def run_trials(ray, trials, out, *, desc: str = "trials") -> dict:
+    """Train every trial of ``trials`` (training.sweep.Trial) below ``out`` as a Ray task;
+    return ``{trial name: result}``. Trials already finished are not submitted. The caller
+    checks the folders first (``training.train.run_status``)."""
+    from tqdm import tqdm
+    from training.config import dump_train_config
+    from training.train import run_status
+    remote = ray.remote(max_retries=0)(_train_task)
+    results, pending = {}, {}
+    bar = tqdm(total=len(trials), unit="trial", desc=desc, file=sys.stderr)
+    try:
+        for t in trials:
+            if run_status(Path(out) / t.name, t.config) == "finished":
+                results[t.name] = dict(skipped=True)
+                bar.update(1)
+                continue
+            ref = remote.options(num_cpus=t.config.td3.n_envs).remote(
+                dump_train_config(t.config), str(Path(out) / t.name))
+            pending[ref] = t.name
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            name = pending.pop(done[0])
+            results[name] = ray.get(done[0])
+            bar.update(1)
+    except KeyboardInterrupt:
+        _cancel(ray, list(pending))
+        raise
+    finally:
+        bar.close()
+    return results
+
+
+def _cancel(ray, refs) -> None:
+    """Cancel running trials and give them time to checkpoint (their train() catches the
+    KeyboardInterrupt, saves and re-raises)."""
+    for ref in refs:
+        ray.cancel(ref, force=False)
+    if refs:
+        ray.wait(refs, num_returns=len(refs), timeout=CANCEL_GRACE_S)
+
+
+# ---------------------------------------------------------------------------------------
+# evaluation episodes
+
+
+class _EpisodeWorker:
+    """One TaskEpisode in a Ray actor, built once from the config's YAML."""
+
+    def __init__(self, task: str, config_yaml: str, policy, builder_options: dict):
+        import torch
+        torch.set_num_threads(1)
+        from diagrams.episode import TaskEpisode
+        from diagrams.scenario import load_yaml
+        from diagrams.tasks import TASKS
+        config = load_yaml(TASKS[task].config_type, data=config_yaml).validate()
+        self.episode = TaskEpisode(task, config, **builder_options)
+        self.policy = policy
+
+    def run(self, seed: int) -> dict:
+        from diagrams.episode import run_episode
+        return run_episode(self.episode, self.policy, seed)
+
+
+def run_episodes(ray, task: str, config, seeds, workers: int, *, policy=None, desc=None,
+                 **builder_options):
+    """Run the episodes of ``seeds`` across ``workers`` Ray actors (each at most one CPU);
+    return ``(records in seed order, interrupted)``. Seeds go to whichever actor is free;
+    Ctrl-C stops the actors and returns the finished records, ``interrupted`` True."""
+    import numpy as np
+    from pydrake.common.yaml import yaml_dump_typed
+    from tqdm import tqdm
+    seeds = list(seeds)
+    cls = ray.remote(num_cpus=1, max_restarts=0)(_EpisodeWorker)
+    text = yaml_dump_typed(config)
+    actors = [cls.remote(task, text, policy, builder_options) for _ in range(min(workers, len(seeds)))]
+    done_records, pending, queue = {}, {}, list(seeds)
+    bar = tqdm(total=len(seeds), desc=desc or task, unit="ep", file=sys.stderr)
+    interrupted = False
+    try:
+        for actor in actors:
+            if queue:
+                s = queue.pop(0)
+                pending[actor.run.remote(s)] = (actor, s)
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            actor, s = pending.pop(done[0])
+            done_records[s] = ray.get(done[0])
+            bar.update(1)
+            bar.set_postfix(success=f"{np.mean([r['success'] for r in done_records.values()]):.2f}")
+            if queue:
+                s2 = queue.pop(0)
+                pending[actor.run.remote(s2)] = (actor, s2)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        for actor in actors:
+            ray.kill(actor)
+    return [done_records[s] for s in seeds if s in done_records], interrupted
