@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import os
 import sys
 from pathlib import Path
 
@@ -111,6 +112,11 @@ def run_sweep(args, out: Path, spec_trials, desc: str) -> dict:
     Ctrl-C: the running trials checkpoint, the finished run folders stay; exit 130."""
     from training.parallel import ray_session, run_trials
     flag = "--address" if args.address else "--num-cpus"
+    cpus = args.num_cpus or os.cpu_count() or 1
+    need = max(t.config.td3.n_envs for t in spec_trials)
+    if args.address is None and need > cpus:    # Ray would wait for ever for such a trial
+        raise UsageError(f"--num-cpus {cpus}: a trial needs td3.n_envs = {need} CPUs; "
+                         "ask for more or use fewer environments")
     try:
         with ray_session(num_cpus=args.num_cpus, address=args.address, flag=flag) as ray:
             return run_trials(ray, spec_trials, out, desc=desc)

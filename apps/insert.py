@@ -16,7 +16,7 @@ import sys
 from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, checked, float_in,
                          input_file, length_m, positive_int, prepare_output, run_main, seed,
                          serve_until_interrupted, start_meshcat, write_json)
-from apps.run_task import add_workers_argument, check_workers, print_summary, ray_session_for
+from apps.run_task import add_workers_argument, check_workers, print_summary
 
 
 def build_parser():
@@ -90,14 +90,14 @@ def make_task_config(args):
         scenario=dataclasses.replace(config.scenario, scene=scene)).validate())
 
 
-def run_policy(args, name, meshcat=None, ray=None):
+def run_policy(args, name, meshcat=None):
     """Run args.episodes seeded episodes with one policy; return the summary."""
     from apps.run_task import run_episodes, summarize
     config = make_task_config(args)
     records, interrupted = run_episodes(
         "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
         meshcat=meshcat, record=args.record, desc=name.split("/")[-1],
-        workers=args.workers, ray=ray, residual_actor=load_residual(name))
+        workers=args.workers, residual_actor=load_residual(name))
     if not records:
         raise KeyboardInterrupt
     return dict(policy=name, preset=args.preset, friction=args.friction,
@@ -121,13 +121,12 @@ def main_impl(argv=None):
     check_workers(args)
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     summaries = []
-    with ray_session_for(args) as ray:
-        for name in names:
-            summary = run_policy(args, name, meshcat, ray)
-            summaries.append(summary)
-            print_summary(name, summary)
-            if summary.get("interrupted"):
-                break
+    for name in names:
+        summary = run_policy(args, name, meshcat)
+        summaries.append(summary)
+        print_summary(name, summary)
+        if summary.get("interrupted"):
+            break
     if json_path:
         write_json(json_path, summaries[0] if len(summaries) == 1 else
                    {"seed": args.seed, "n_episodes": args.episodes, "policies": summaries})

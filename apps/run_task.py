@@ -12,6 +12,7 @@ configuration; --scenario takes another file of the same task. --pose-error
 """
 
 import argparse
+import contextlib
 import sys
 import time
 
@@ -106,26 +107,19 @@ def check_workers(args) -> None:
         require_ray("--workers")
 
 
-def ray_session_for(args):
-    """A Ray session for --workers N > 1 (a local instance of N CPUs), else a no-op."""
-    import contextlib
-    if args.workers <= 1:
-        return contextlib.nullcontext(None)
-    from training.parallel import ray_session
-    return ray_session(num_cpus=args.workers, flag="--workers")
-
-
 def run_episodes(task, config, episodes, seed, *, policy=None, meshcat=None, record=None,
                  desc=None, workers=1, ray=None, **builder_options):
     """Run ``episodes`` seeded episodes (seed + i); returns (records,
     interrupted). With ``record`` (an HTML path) the Meshcat recording of all
     episodes is written as a replay; Ctrl-C stops after the finished ones.
-    ``workers`` > 1: across that many Ray actors of the session ``ray``
-    (training.parallel); the records are the serial run's, in seed order."""
+    ``workers`` > 1: across that many Ray actors (training.parallel) of the
+    session ``ray``, or of a local Ray instance of ``workers`` CPUs started
+    here; the records are the serial run's, in seed order."""
     if workers > 1:
-        from training.parallel import run_episodes as run_parallel
-        return run_parallel(ray, task, config, range(seed, seed + episodes), workers, policy=policy,
-                            desc=desc, **builder_options)
+        from training.parallel import ray_session, run_episodes as run_parallel
+        with contextlib.nullcontext(ray) if ray is not None else ray_session(workers) as session:
+            return run_parallel(session, task, config, range(seed, seed + episodes), workers,
+                                policy=policy, desc=desc, **builder_options)
     from tqdm import tqdm
     from diagrams.episode import TaskEpisode, run_episode
     episode = TaskEpisode(task, config, meshcat, **builder_options)
@@ -168,10 +162,8 @@ def main_impl(argv=None):
         print(f"wrote {args.graphviz}")
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     t0 = time.perf_counter()
-    with ray_session_for(args) as ray:
-        records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
-                                            meshcat=meshcat, record=args.record,
-                                            workers=args.workers, ray=ray)
+    records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
+                                        meshcat=meshcat, record=args.record, workers=args.workers)
     if not records:
         raise KeyboardInterrupt          # nothing finished: run_main exits 130
     summary = dict(task=args.task, seed=args.seed, wall_s=time.perf_counter() - t0,

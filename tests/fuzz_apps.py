@@ -438,6 +438,7 @@ def cases() -> list:
     # ---- experiments sweep (training.sweep specs)
     W = ["--out", "{out}/sw"]
     C += _numbers("experiments", F, "--num-cpus", ["0", "x"])
+    C += [Case("experiments", F + ["--envs", "4", "--num-cpus", "2"], "--num-cpus", "fig63 trials larger than --num-cpus")]
     C += _numbers("experiments", ["sweep", "{in}/sweep_ok.yaml"] + W, "--num-cpus", ["0", "-1"])
     C += [Case("experiments", ["sweep", "{in}/none.yaml"] + W, "none.yaml", "sweep spec missing"),
           Case("experiments", ["sweep", "{in}/good.csv"] + W, "good.csv", "sweep spec a CSV"),

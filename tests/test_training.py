@@ -185,3 +185,20 @@ def test_sweep_spec_loads_from_yaml(tmp_path):
     (tmp_path / "bad.yaml").write_text("seeds: 0\n")
     with pytest.raises(ValueError, match="seeds"):
         load_spec(tmp_path / "bad.yaml")
+
+
+def test_a_resume_drops_the_episodes_logged_after_its_checkpoint(tmp_path):
+    """A session killed hard (no checkpoint at the end) logged episodes the resumed run
+    trains again: they are dropped, so progress.csv has each step range once."""
+    from training.train import train
+    c = tiny(seed=4)
+    run = tmp_path / "run"
+    train(replace(c, **{"td3.total_steps": 30}), run, progress=False)
+    rows = (run / "progress.csv").read_text().splitlines()
+    with open(run / "progress.csv", "a") as f:         # what a killed session had appended
+        f.write("45,-1.0,5,0,0.5,9.0\n")
+    train(c, run, progress=False)
+    grown = (run / "progress.csv").read_text().splitlines()
+    assert grown[:len(rows)] == rows and "45,-1.0,5,0,0.5,9.0" not in grown
+    steps = [int(r.split(",")[0]) for r in grown[1:]]
+    assert steps == sorted(steps) and steps[-1] <= 60

@@ -122,7 +122,7 @@ def run_trials(ray, trials, out, *, desc: str = "trials") -> dict:
             name = pending.pop(done[0])
             results[name] = ray.get(done[0])
             bar.update(1)
-    except KeyboardInterrupt:
+    except BaseException:      # Ctrl-C, or a trial that failed: the others checkpoint first
         _cancel(ray, list(pending))
         raise
     finally:

@@ -183,17 +183,20 @@ def make_progress_callback(out: Path, config: TrainConfig, start_wall: float, pr
 
 
 def check_progress(out: Path) -> None:
-    """progress.csv, if there, is ours: text with our header (training appends to it)."""
+    """progress.csv, if there, is ours: text with our header and a step count starting
+    every row (training appends to it, a resume trims it)."""
     path = out / PROGRESS
     if not path.exists():
         return
     try:
-        with open(path, encoding="utf-8") as f:
-            header = f.readline().strip()
+        lines = path.read_text(encoding="utf-8").splitlines()
     except (UnicodeDecodeError, OSError) as e:
         raise RunFolderError(f"{path}: not a readable progress file ({type(e).__name__})") from None
-    if header != PROGRESS_HEADER:
+    if not lines or lines[0].strip() != PROGRESS_HEADER:
         raise RunFolderError(f"{path}: header is not {PROGRESS_HEADER!r}")
+    for i, line in enumerate(lines[1:], start=2):
+        if not line.split(",", 1)[0].isdigit():
+            raise RunFolderError(f"{path}: line {i} does not start with a step count")
 
 
 def read_run_config(out) -> TrainConfig:
@@ -256,6 +259,19 @@ def _same_run(stored: TrainConfig, config: TrainConfig, out: Path) -> None:
                              "use another folder")
 
 
+def _trim_progress(out: Path, upto: int) -> None:
+    """Keep progress.csv's episodes up to the checkpoint being resumed (``upto`` steps; 0:
+    none): a session killed without a checkpoint (SIGKILL, a lost node) logged episodes
+    that the resumed run trains again."""
+    path = out / PROGRESS
+    if not path.is_file():
+        return
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    keep = lines[:1] + [line for line in lines[1:] if int(line.split(",", 1)[0]) <= upto]
+    if len(keep) != len(lines):
+        write_text(path, "".join(keep))
+
+
 def _episodes(out: Path):
     path = out / PROGRESS
     if not path.is_file():
@@ -296,6 +312,7 @@ def train(config: TrainConfig, out_dir, *, progress: bool = True) -> dict:
             env.close()
             raise
     out.mkdir(parents=True, exist_ok=True)
+    _trim_progress(out, model.num_timesteps if loaded is not None else 0)
     write_text(out / CONFIG, dump_train_config(config))
     wall0 = time.perf_counter()
     remaining = config.td3.total_steps - model.num_timesteps
