@@ -131,8 +131,9 @@ def add_ray_arguments(p) -> None:
                    help="CPUs of the local Ray instance the app starts (default: all local CPUs); "
                         "a trial takes td3.n_envs of them")
     p.add_argument("--address", default=None,
-                   help="run on an existing Ray cluster instead (e.g. ray://head:10001 or auto); "
-                        "its nodes need this project installed")
+                   help="run on an existing Ray cluster instead: auto or HEAD:6379, from one of its "
+                        "nodes; every node needs this project installed and --out on a shared folder "
+                        "(docs/experiments.md)")
 
 
 def sweep(args):
@@ -297,7 +298,12 @@ def main_impl(argv=None):
     a.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=0.008, help="m")
     a.add_argument("--out", default="runs/fig63")
     add_ray_arguments(a)
-    w = sub.add_parser("sweep", help="the training runs of a sweep spec (training.sweep), on Ray")
+    w = sub.add_parser("sweep", help="the training runs of a sweep spec (training.sweep), on Ray",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, description=(
+                           "Train every trial of a sweep spec as a Ray task; rerun to resume.\n\n"
+                           "    python -m apps.experiments sweep models/training/sweep_example.yaml "
+                           "--out runs/sweep_example\n"
+                           "    python -m apps.experiments sweep SPEC.yaml --address auto --out /shared/runs/x"))
     w.add_argument("spec", metavar="SPEC.yaml", help="sweep spec: seed, seeds, base, conditions, grid")
     w.add_argument("--out", required=True, help="sweep folder: one run folder per trial, sweep.json")
     add_ray_arguments(w)
