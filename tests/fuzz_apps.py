@@ -440,6 +440,11 @@ def cases() -> list:
     C += _numbers("experiments", F, "--num-cpus", ["0", "x"])
     C += [Case("experiments", F + ["--envs", "4", "--num-cpus", "2"], "--num-cpus", "fig63 trials larger than --num-cpus")]
     C += _numbers("experiments", ["sweep", "{in}/sweep_ok.yaml"] + W, "--num-cpus", ["0", "-1"])
+    C += [Case("experiments", ["sweep", "{in}/sweep_ok.yaml", "--address", "127.0.0.1:1"] + W, "--address",
+               "sweep --address nobody listens"),
+          Case("experiments", ["sweep", "{in}/sweep_ok.yaml", "--address", "head"] + W, "--address",
+               "sweep --address without a port"),
+          Case("experiments", F + ["--address", "127.0.0.1:99999"], "--address", "fig63 --address bad port")]
     C += [Case("experiments", ["sweep", "{in}/none.yaml"] + W, "none.yaml", "sweep spec missing"),
           Case("experiments", ["sweep", "{in}/good.csv"] + W, "good.csv", "sweep spec a CSV"),
           Case("experiments", ["sweep", "{in}/sweep_ok.yaml", "--out", "{in}/afile"], "--out", "sweep --out a file"),

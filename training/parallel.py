@@ -69,12 +69,15 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
             tmp = tempfile.mkdtemp(prefix="d2a-ray-")
             kwargs.update(num_cpus=num_cpus, object_store_memory=OBJECT_STORE_BYTES, _temp_dir=tmp)
         else:   # the cluster's nodes need the project (the same commit) installed
+            _probe(address)
             kwargs.update(address=address)
         try:
             ray.init(**kwargs)
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"--address {address}" if address else "a local Ray instance"
-            raise RayUnavailable(f"{where}: {' '.join(str(e).split())[:300]}") from None
+            hint = (" (a cluster started without RAY_AUTH_MODE=token refuses this driver's token: "
+                    "docs/experiments.md)") if address else ""
+            raise RayUnavailable(f"{where}: {' '.join(str(e).split())[:300]}{hint}") from None
         yield ray
     finally:
         if ray.is_initialized():
@@ -86,6 +89,22 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
                 os.environ[k] = v
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _probe(address: str, timeout_s: float = 3.0) -> None:
+    """A HOST:PORT address answers a TCP connection within ``timeout_s`` (Ray itself retries
+    an unreachable one for minutes, logging every few seconds); ``auto`` is left to Ray."""
+    import socket
+    if address == "auto":
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise RayUnavailable(f"--address {address}: expected auto or HOST:PORT (the head's GCS port)")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as e:
+        raise RayUnavailable(f"--address {address}: cannot reach it "
+                             f"({getattr(e, 'strerror', None) or type(e).__name__})") from None
 
 
 # ---------------------------------------------------------------------------------------
