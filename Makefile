@@ -3,7 +3,7 @@ PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-VIDEO_STAMP := $(VENV)/.installed-video
+EXTRAS_STAMP := $(VENV)/.installed-extras
 
 .PHONY: setup demo test clean
 
@@ -13,18 +13,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# `make test` adds the [video] extra (MediaPipe, OpenCV: about 15 s into the set-up's venv,
-# docs/video.md), so that the video front end's tests run; `make demo` does not need it.
-$(VIDEO_STAMP): $(STAMP)
-	$(BIN)/pip install --quiet -e '.[test,video]'
-	touch $(VIDEO_STAMP)
+# `make test` adds the optional extras so that their tests run: [ray] (sweeps and
+# parallel evaluation, about 250 MB, docs/experiments.md) and [video] (MediaPipe and
+# OpenCV, about 770 MB, docs/video.md); 25 to 45 s each with a warm pip cache.
+# `make demo` needs neither.
+$(EXTRAS_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/pip install --quiet -e '.[test,ray,video]'
+	touch $(EXTRAS_STAMP)
 
 setup: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m apps.demo
 
-test: $(VIDEO_STAMP)
+test: $(EXTRAS_STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:
