@@ -4,6 +4,13 @@ with the residual policies and the geometry options of the thesis.
 
     python -m apps.insert --policy nominal --episodes 20 --seed 0 --json out.json
     python -m apps.insert --policy spiral --hole-xy-error 0.008 --episodes 100
+    python -m apps.insert --preset tight --grasp friction --hole-xy-error 0.008 --policy nominal,spiral
+
+The hard condition of docs/hard_residual.md (0.5 mm radial clearance, the peg
+held by friction between the fingers, 8 mm hole error) is the scenario file
+models/scenarios/peg_in_hole_tight.yaml, or the flags of the last line.
+Geometry, grasp, friction, estimate error and horizon default to the scenario
+file's (default models/scenarios/peg_in_hole.yaml, the thesis geometry).
 """
 
 from __future__ import annotations
@@ -29,13 +36,21 @@ def build_parser():
     p.add_argument("--seed", type=seed, default=0, help="seed of the first episode; episode i uses seed+i")
     p.add_argument("--scenario", metavar="FILE.yaml",
                    help="peg-in-hole config YAML (default models/scenarios/peg_in_hole.yaml)")
-    p.add_argument("--preset", default="thesis", choices=["thesis", "tight"],
-                   help="geometry: thesis (5 mm radial clearance) or tight (0.5 mm)")
-    p.add_argument("--friction", default="small", choices=["small", "big"],
-                   help="Coulomb friction: small (0.3) or big (1.0), thesis figure 6.3")
-    p.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=0.0,
-                   help="radius (m) of the disk from which the hole-estimate error is drawn")
-    p.add_argument("--horizon", type=positive_int, default=60, help="learning steps per episode")
+    p.add_argument("--preset", default=None, choices=["thesis", "tight"],
+                   help="geometry: thesis (5 mm radial clearance) or tight (0.5 mm); "
+                        "default: the scenario file's")
+    p.add_argument("--grasp", default=None, choices=["weld", "friction"],
+                   help="weld (the peg welded to the hand, thesis eq. 4.1) or friction (held "
+                        "between the Panda's fingers, so it can slip and tilt); default: the "
+                        "scenario file's")
+    p.add_argument("--friction", default=None, choices=["small", "big"],
+                   help="Coulomb friction: small (0.3) or big (1.0), thesis figure 6.3; "
+                        "default: the scenario file's")
+    p.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=None,
+                   help="radius (m) of the disk from which the hole-estimate error is drawn "
+                        "(default: the scenario file's; 0 in the thesis scenario)")
+    p.add_argument("--horizon", type=positive_int, default=None,
+                   help="learning steps per episode (default: the scenario file's, 60)")
     p.add_argument("--mixer", choices=["constant", "region", "decayed"], default="region",
                    help="lambda mixer mode (default region)")
     p.add_argument("--lam", type=float_in(0.0, 1.0), default=None,
@@ -60,19 +75,43 @@ def load_residual(name):
         raise UsageError(str(e)) from None
 
 
+def observing(config, actor):
+    """The task config observing what the actor was trained on (its policy
+    file records the observation: size, wrench, tilt, history)."""
+    import dataclasses
+    from diagrams.peg_in_hole import ObservationConfig
+    if actor is None:
+        return config
+    return dataclasses.replace(config, observation=ObservationConfig(
+        wrench=actor.wrench, tilt=actor.tilt, history=actor.history)).validate()
+
+
 def make_policy(name, config):
+    import dataclasses
     from diagrams.baselines import NominalPolicy, SpiralSearchPolicy
-    if name == "nominal" or name.startswith("residual:"):
+    if name.startswith("residual:"):
+        actor = load_residual(name)
+        if actor.history > 1:       # a stacked actor acts from outside the diagram
+            from diagrams.baselines import ActorPolicy
+            return ActorPolicy(actor)
+        return NominalPolicy()
+    if name == "nominal":
         return NominalPolicy()
     if name == "spiral":
-        return SpiralSearchPolicy(lam=config.mixer.lam, hole_depth=config.scene.hole_depth)
+        return checked("--scenario (spiral)", lambda: SpiralSearchPolicy(
+            lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
+            **dataclasses.asdict(config.spiral)))
     raise UsageError(f"unknown policy {name!r}: use nominal or spiral")
 
 
+FRICTION = {"small": 0.3, "big": 1.0}
+
+
 def make_task_config(args):
-    """The scenario file's config with the command line's geometry, friction,
-    mixer and estimate error."""
+    """The scenario file's config with the command line's geometry, grasp,
+    friction, mixer, estimate error and horizon (each only where given)."""
     import dataclasses
+    from diagrams.scenario import FingerGrasp, WeldGrasp
     from diagrams.tasks import load_task_config
     from models.scenes.peg_hole import peg_hole_preset
     if args.scenario:
@@ -81,25 +120,56 @@ def make_task_config(args):
     mixer = dataclasses.replace(config.mixer, mode=args.mixer)
     if args.lam is not None:
         mixer.lam = args.lam
+    scene = config.scene
+    if args.preset is not None:
+        scene = peg_hole_preset(args.preset, friction=scene.friction,
+                                wall_contact=scene.wall_contact)
     extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
-    scene = peg_hole_preset(args.preset, friction=0.3 if args.friction == "small" else 1.0, **extra)
+    if args.friction is not None:
+        extra["friction"] = FRICTION[args.friction]
+    scene = dataclasses.replace(scene, **extra)
+    grasp = config.scenario.grasp
+    if args.grasp == "weld":
+        grasp = WeldGrasp()
+    elif args.grasp == "friction" and not isinstance(grasp, FingerGrasp):
+        grasp = FingerGrasp()
+    changes = {k: v for k, v in (("hole_xy_error", args.hole_xy_error),
+                                 ("horizon", args.horizon)) if v is not None}
     return checked("--hole-xy-error/--horizon/--lam", lambda: dataclasses.replace(
-        config, hole_xy_error=args.hole_xy_error, horizon=args.horizon, mixer=mixer,
-        scenario=dataclasses.replace(config.scenario, scene=scene)).validate())
+        config, mixer=mixer, **changes, scenario=dataclasses.replace(
+            config.scenario, scene=scene, grasp=grasp)).validate())
+
+
+def grasp_name(config) -> str:
+    from diagrams.scenario import FingerGrasp
+    return "friction" if isinstance(config.scenario.grasp, FingerGrasp) else "weld"
+
+
+def preset_name(scene) -> str:
+    from models.scenes.peg_hole import PRESETS, peg_hole_preset
+    for name in PRESETS:
+        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact) == scene:
+            return name
+    return "custom"
 
 
 def run_policy(args, name, meshcat=None):
     """Run args.episodes seeded episodes with one policy; return the summary."""
+    import dataclasses
     from apps.run_task import run_episodes, summarize
-    config = make_task_config(args)
+    actor = load_residual(name)
+    config = observing(make_task_config(args), actor)
+    options = {} if actor is None or actor.history > 1 else {"residual_actor": actor}
     records, interrupted = run_episodes(
         "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
-        meshcat=meshcat, record=args.record, desc=name.split("/")[-1],
-        residual_actor=load_residual(name))
+        meshcat=meshcat, record=args.record, desc=name.split("/")[-1], **options)
     if not records:
         raise KeyboardInterrupt
-    return dict(policy=name, preset=args.preset, friction=args.friction,
-                wall_contact=config.scene.wall_contact, hole_xy_error=args.hole_xy_error,
+    return dict(policy=name, preset=preset_name(config.scene), grasp=grasp_name(config),
+                friction=config.scene.friction, wall_contact=config.scene.wall_contact,
+                radial_clearance_m=config.scene.radial_clearance,
+                hole_xy_error=config.hole_xy_error, horizon=config.horizon,
+                observation=dataclasses.asdict(config.observation),
                 seed=args.seed, **summarize(records, interrupted))
 
 

@@ -14,12 +14,15 @@ import numpy as np
 
 from diagrams.episode import TaskEpisode
 from diagrams.peg_in_hole import PegInHoleConfig
-from models.residual_actor import ACTION_DIMS, ACTION_SIZE, OBSERVATION_SIZE
+from models.residual_actor import ACTION_DIMS, ACTION_SIZE, OBSERVATION_SIZE, ObservationStack
 
 
 class PegInHoleEnv(gym.Env):
     """Observation (10): P_t (m), Q_t (w x y z), P_g (m) in the estimated hole
-    frame; action (``action_dims``: 2 = dx, dy; 3 = translation; 6 = with
+    frame, then what ``config.observation`` adds (the wrench estimate: force N
+    and torque N m in the estimated hole frame; the peg's tilt in the hand),
+    the last ``config.observation.history`` of those stacked newest first
+    (the stack restarts at each reset, filled with the first observation); action (``action_dims``: 2 = dx, dy; 3 = translation; 6 = with
     rotation; the rest of the 6-D a_l is zero) in [-1, 1], scaled by
     the mixer to 10 mm / pi/50 rad.
     Reward -||P_g|| (true frame), -2 after a slip, minus ``action_penalty``
@@ -47,15 +50,22 @@ class PegInHoleEnv(gym.Env):
         self.episode = TaskEpisode("peg_in_hole", self.config)
         hole_depth = self.config.scene.hole_depth
         self._end_height = hole_depth - end_depth if end_depth > 0 else None
-        # Positions (m) and quaternion components all lie well within +-2.
-        self.observation_space = gym.spaces.Box(-2.0, 2.0, (OBSERVATION_SIZE,), np.float32)
+        o = self.config.observation
+        self._stack = ObservationStack(o.size, o.history)
+        # Positions (m), quaternion components and tilts all lie well within +-2;
+        # the wrench (N, N m) within +-1e4.
+        bound = np.full(o.size, 2.0, np.float32)
+        if o.wrench:
+            bound[OBSERVATION_SIZE:OBSERVATION_SIZE + 6] = 1e4
+        bound = np.tile(bound, o.history)
+        self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dims,), np.float32)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(0, 2**31 - 1)) if seed is None else int(seed)
-        obs = self.episode.reset(episode_seed)
-        return obs.astype(np.float32), {"episode_seed": episode_seed}
+        obs = self._stack.reset(self.episode.reset(episode_seed))
+        return obs, {"episode_seed": episode_seed}
 
     def step(self, action):
         a = np.clip(np.asarray(action, float), -1.0, 1.0)
@@ -67,7 +77,7 @@ class PegInHoleEnv(gym.Env):
                 and self._down_in_hole(self._end_height)):
             terminated, info["success"], truncated = True, True, False
         info = {k: v for k, v in info.items() if k in ("success", "slipped", "region", "lam")}
-        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info
+        return self._stack.push(obs), float(reward), bool(terminated), bool(truncated), info
 
     def _down_in_hole(self, height: float) -> bool:
         """The observer's test: peg bottom within ``height`` (m) of the hole bottom, in the hole."""

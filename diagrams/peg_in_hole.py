@@ -19,7 +19,8 @@ from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
 from systems.control.body_frame_pose import BodyFramePose
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
-from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
+from systems.control.external_wrench_estimator import ExternalWrenchEstimator
+from systems.peg_in_hole.peg_hole_observer import PegHoleObserver, observation_size
 
 
 @dataclass
@@ -49,6 +50,47 @@ class MixerConfig:
 
 
 @dataclass
+class ObservationConfig:
+    """What the residual observes (one place for training and evaluation):
+    the thesis's 10-D observation, with ``wrench`` the external wrench at the
+    peg bottom estimated from the joint torques (6), with ``tilt`` the peg's
+    tilt in the hand (2), and the last ``history`` of them stacked (newest
+    first; the stack is cleared at each episode's start)."""
+    wrench: bool = False
+    tilt: bool = False
+    history: int = 1
+
+    @property
+    def size(self) -> int:
+        """Size of one observation."""
+        return observation_size(self.wrench, self.tilt)
+
+    @property
+    def stacked_size(self) -> int:
+        return self.size * self.history
+
+    def validate(self) -> "ObservationConfig":
+        if isinstance(self.history, bool) or int(self.history) != self.history or \
+                not 1 <= self.history <= 64:
+            raise ValueError(f"ObservationConfig.history = {self.history!r}: must be an "
+                             "integer in [1, 64]")
+        return self
+
+
+@dataclass
+class SpiralConfig:
+    """The scripted spiral search baseline (diagrams.baselines.SpiralSearchPolicy):
+    pitch, distance between targets, restart radius, the depth below the block
+    top at which it stops searching (m) and its height residual (in [-1, 1]).
+    Defaults: tuned at the thesis geometry; the tight scenario sets its own."""
+    pitch: float = 0.006
+    arc_step: float = 0.004
+    max_radius: float = 0.014
+    inside_depth: float = 0.005
+    lift: float = 0.0
+
+
+@dataclass
 class PegInHoleConfig:
     """The task: a scenario with a PegHoleScene, the nominal policy, the
     mixer, success tolerance (m), horizon (learning steps) and the
@@ -56,6 +98,8 @@ class PegInHoleConfig:
     scenario: Scenario = field(default_factory=lambda: Scenario(scene=PegHoleScene()))
     nominal: NominalConfig = field(default_factory=NominalConfig)
     mixer: MixerConfig = field(default_factory=MixerConfig)
+    spiral: SpiralConfig = field(default_factory=SpiralConfig)
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
     success_tolerance: float = 0.005
     horizon: int = 60
     hole_xy_error: float = 0.0
@@ -70,6 +114,11 @@ class PegInHoleConfig:
 
     def validate(self) -> "PegInHoleConfig":
         check_scenario(self, PegHoleScene)
+        self.observation.validate()
+        s = self.spiral
+        require(self, min(s.pitch, s.arc_step, s.max_radius, s.inside_depth) > 0, "spiral",
+                "pitch, arc_step, max_radius and inside_depth must be positive (m)")
+        require(self, -1 <= s.lift <= 1, "spiral", "lift must be in [-1, 1]")
         require(self, self.success_tolerance > 0, "success_tolerance", "must be positive (m)")
         require(self, int(self.horizon) == self.horizon and self.horizon >= 1, "horizon",
                 "must be a positive integer")
@@ -95,7 +144,8 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
     """Input ``a_l`` (6, residual action in [-1, 1]) unless ``residual_actor``
     (a models.residual_actor.ResidualActor) is given: then a ResidualPolicy
     system computes a_l from the observations inside the diagram. Outputs
-    ``observations`` (10), ``reward``, ``success``, ``done``, ``slipped``,
+    ``observations`` (config.observation.size: 10, + 6 wrench, + 2 tilt),
+    ``F_C_W`` (with the wrench observation), ``reward``, ``success``, ``done``, ``slipped``,
     ``lambda``, ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``,
     ``contact_results``, ``panda_state``, ``tau``. One learning step is one
     sub-stepper plan."""
@@ -106,9 +156,20 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
     station, controller, substepper = stack.station_system, stack.controller, stack.substepper
     true_pose = builder.AddNamedSystem("peg_true_pose", BodyFramePose(
         int(stack.station.scene.object_body.index()), X_PegP(scene)))
+    o = config.observation
     observer = builder.AddNamedSystem("observer", PegHoleObserver(
         X_WH(scene), success_tolerance=config.success_tolerance,
-        lateral_tolerance=scene.radial_clearance + 0.5e-3))
+        lateral_tolerance=scene.radial_clearance + 0.5e-3, wrench=o.wrench, tilt=o.tilt))
+    if o.wrench:
+        estimator = builder.AddNamedSystem("wrench_estimator", ExternalWrenchEstimator(
+            controller.controller_plant(), TOOL_FRAME, load_body="payload",
+            load_weight_in_contact=stack.station.has_fingers))
+        builder.Connect(station.GetOutputPort("panda_state"),
+                        estimator.GetInputPort("panda_state"))
+        builder.Connect(station.GetOutputPort("panda_contact_forces"),
+                        estimator.GetInputPort("tau_external"))
+        builder.Connect(estimator.GetOutputPort("F_C_W"), observer.GetInputPort("F_C_W"))
+        builder.ExportOutput(estimator.GetOutputPort("F_C_W"), "F_C_W")
     n = config.nominal
     nominal = builder.AddNamedSystem("nominal_policy", NominalRegionPolicy(
         hole_depth=scene.hole_depth, plane_height=n.plane_height,
@@ -138,6 +199,12 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
         builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
     else:
         from systems.peg_in_hole.residual_policy import ResidualPolicy
+        if residual_actor.observation_size != o.size or residual_actor.history != 1:
+            raise ValueError(
+                f"the residual actor takes {residual_actor.history} x "
+                f"{residual_actor.observation_size} observations; inside the diagram it must "
+                f"take this task's 1 x {o.size} (run a stacked actor with "
+                "diagrams.baselines.ActorPolicy)")
         residual = builder.AddNamedSystem("residual_policy", ResidualPolicy(residual_actor))
         builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
         builder.Connect(residual.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))

@@ -137,12 +137,16 @@ def MakeStation(scenario: Scenario, meshcat=None) -> Station:
     """Build the station Diagram.
 
     Input ports: ``panda_actuation`` (7 arm joint torques, Nm); with a
-    FingerGrasp also ``gripper_command`` (target width m, force limit N).
+    FingerGrasp also ``gripper_command`` (target width m, force limit N);
+    ``applied_spatial_force`` (optional: the plant's externally applied
+    spatial forces, a disturbance for tests).
     Output ports: ``panda_state`` (q, v of the 7 arm joints; rad, rad/s),
     ``gripper_state`` (with fingers: q_left, q_right m, their rates m/s),
     ``object_state`` and ``object_contact_forces`` (the object's model
     instance: its generalized positions and velocities, and the generalized
     contact forces on them),
+    ``panda_contact_forces`` (7, N m: the generalized contact forces on the
+    arm joints, what the robot's external torque estimate measures),
     ``body_poses`` (X_WB of every body), ``contact_results``, ``plant_state``,
     ``query_object`` (for visualizers outside the station)."""
     scenario = dataclasses.replace(scenario)
@@ -154,6 +158,8 @@ def MakeStation(scenario: Scenario, meshcat=None) -> Station:
         builder.ExportOutput(plant.get_state_output_port(panda), "panda_state")
     else:
         fingers = _AddFingers(builder, plant, panda, scenario.grasp)
+    _ExportArmContactForces(builder, plant, panda)
+    builder.ExportInput(plant.get_applied_spatial_force_input_port(), "applied_spatial_force")
     if scene.connect is not None:
         scene.connect(builder, plant)
     instance = scene.object_body.model_instance()
@@ -171,6 +177,17 @@ def MakeStation(scenario: Scenario, meshcat=None) -> Station:
     diagram = builder.Build()
     diagram.set_name(f"{scene.name}_station")
     return Station(diagram, plant, scene_graph, panda, scene, fingers)
+
+
+def _ExportArmContactForces(builder, plant, panda):
+    """The Panda instance's generalized contact forces, its 7 arm joints only."""
+    port = plant.get_generalized_contact_forces_output_port(panda)
+    n = plant.num_velocities(panda)
+    if n != 7:
+        arm = builder.AddNamedSystem("arm_contact_force_selector", _selector(list(range(7)), n))
+        builder.Connect(port, arm.get_input_port())
+        port = arm.get_output_port()
+    builder.ExportOutput(port, "panda_contact_forces")
 
 
 def _AddFingers(builder, plant, panda, grasp: FingerGrasp) -> FingerController:

@@ -13,7 +13,7 @@ import torch
 from torch import nn
 
 FORMAT = "d2a-residual-actor"
-VERSION = 2
+VERSION = 3                  # 3: records the observation (size, wrench, tilt, history)
 OBSERVATION_SIZE = 10
 ACTION_SIZE = 6
 ACTION_DIMS = (2, 3, 6)      # the leading components of the 6-D a_l that an actor drives
@@ -25,6 +25,53 @@ OBS_SCALE = np.full(OBSERVATION_SIZE, 100, dtype=np.float32)
 # Version 1 files (no normalisation stored) used the height in dm from the hole bottom.
 OBS_OFFSET_V1 = np.array([0, 0, 0, 1, 0, 0, 0, 0, 0, 0], dtype=np.float32)
 OBS_SCALE_V1 = np.array([100, 100, 100, 100, 100, 100, 100, 100, 100, 10], dtype=np.float32)
+# The extra observations: the wrench estimate (force N, torque N m) and the
+# tilt (about rad): a 10 N press, 0.5 N m about the peg bottom and 10 mrad of
+# tilt are of order one.
+WRENCH_SCALE = np.array([0.1, 0.1, 0.1, 2, 2, 2], dtype=np.float32)
+TILT_SCALE = np.array([100, 100], dtype=np.float32)
+
+
+def observation_normalization(wrench: bool = False, tilt: bool = False):
+    """(offset, scale) of one observation of the given kind."""
+    offset, scale = [OBS_OFFSET], [OBS_SCALE]
+    if wrench:
+        offset.append(np.zeros(6, np.float32))
+        scale.append(WRENCH_SCALE)
+    if tilt:
+        offset.append(np.zeros(2, np.float32))
+        scale.append(TILT_SCALE)
+    return np.concatenate(offset), np.concatenate(scale)
+
+
+class ObservationStack:
+    """The last ``history`` observations, newest first, as one vector. At an
+    episode's start ``reset(first)`` fills every slot with the first
+    observation (nothing of the previous episode remains)."""
+
+    def __init__(self, size: int, history: int = 1):
+        if size < 1 or history < 1:
+            raise ValueError("size and history must be >= 1")
+        self.size, self.history = int(size), int(history)
+        self._frames = np.zeros((self.history, self.size), np.float32)
+
+    def reset(self, first) -> np.ndarray:
+        self._frames[:] = self._check(first)
+        return self.vector()
+
+    def push(self, observation) -> np.ndarray:
+        self._frames[1:] = self._frames[:-1].copy()
+        self._frames[0] = self._check(observation)
+        return self.vector()
+
+    def vector(self) -> np.ndarray:
+        return self._frames.reshape(-1).copy()
+
+    def _check(self, observation):
+        o = np.asarray(observation, np.float32).reshape(-1)
+        if o.size != self.size:
+            raise ValueError(f"observation of size {o.size}, expected {self.size}")
+        return o
 
 
 class PolicyFileError(ValueError):
@@ -51,18 +98,25 @@ def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 
 
 class ResidualActor(nn.Module):
-    """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6."""
+    """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6. One
+    observation has len(obs_offset) components (10: the thesis's); ``wrench``
+    and ``tilt`` record which extras those are (diagrams.peg_in_hole.ObservationConfig)."""
 
     def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE,
-                 obs_offset=OBS_OFFSET, obs_scale=OBS_SCALE):
+                 obs_offset=OBS_OFFSET, obs_scale=OBS_SCALE, wrench: bool = False,
+                 tilt: bool = False):
         super().__init__()
+        if len(obs_offset) != len(obs_scale):
+            raise ValueError("obs_offset and obs_scale must have the same size")
+        self.observation_size = len(obs_offset)
+        self.wrench, self.tilt = bool(wrench), bool(tilt)
         if action_dims not in ACTION_DIMS:
             raise ValueError("action_dims must be 2 (horizontal translation), 3 (translation) "
                              "or 6 (translation, rotation)")
         self.hidden, self.history = [int(h) for h in hidden], int(history)
         self.action_dims = int(action_dims)
         self.normalize = ObservationNormalizer(self.history, obs_offset, obs_scale)
-        self.mu = make_mlp(OBSERVATION_SIZE * self.history, self.hidden, self.action_dims)
+        self.mu = make_mlp(self.observation_size * self.history, self.hidden, self.action_dims)
 
     def zero_last_layer(self):
         """Silver et al.: the residual starts at exactly zero."""
@@ -85,10 +139,12 @@ class ResidualActor(nn.Module):
 def save_actor(actor: ResidualActor, path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    n = actor.observation_size
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
             "history": actor.history, "action_dims": actor.action_dims,
-            "obs_offset": actor.normalize.offset[:OBSERVATION_SIZE].tolist(),
-            "obs_scale": actor.normalize.scale[:OBSERVATION_SIZE].tolist(),
+            "observation_size": n, "wrench": actor.wrench, "tilt": actor.tilt,
+            "obs_offset": actor.normalize.offset[:n].tolist(),
+            "obs_scale": actor.normalize.scale[:n].tolist(),
             "state_dict": {k: v.detach().clone() for k, v in actor.mu.state_dict().items()}}
     import io
 
@@ -98,8 +154,11 @@ def save_actor(actor: ResidualActor, path) -> None:
     write_bytes(path, buf.getvalue())       # atomic, the user's umask
 
 
-def load_actor(path) -> ResidualActor:
-    """Load our weight file; PolicyFileError with a plain message otherwise."""
+def load_actor(path, observation=None) -> ResidualActor:
+    """Load our weight file; PolicyFileError with a plain message otherwise.
+    With ``observation`` (a diagrams.peg_in_hole.ObservationConfig: the
+    task's), a file made for another observation (size, kind or history) is
+    refused."""
     path = Path(path)
     if not path.is_file():
         raise PolicyFileError(f"{path}: no such policy file")
@@ -110,11 +169,17 @@ def load_actor(path) -> ResidualActor:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise PolicyFileError(f"{path}: not a {FORMAT} file")
     version = data.get("version")
-    if version not in (1, VERSION):
-        raise PolicyFileError(f"{path}: version {version} is not 1 or {VERSION}")
+    if version not in (1, 2, VERSION):
+        raise PolicyFileError(f"{path}: version {version} is not 1, 2 or {VERSION}")
     offset, scale = ((OBS_OFFSET_V1, OBS_SCALE_V1) if version == 1 else
                      (data.get("obs_offset"), data.get("obs_scale")))
-    if not all(isinstance(v, (list, tuple, np.ndarray)) and len(v) == OBSERVATION_SIZE and
+    size = data.get("observation_size", OBSERVATION_SIZE) if version == VERSION else OBSERVATION_SIZE
+    wrench, tilt = (data.get("wrench", False), data.get("tilt", False)) if version == VERSION \
+        else (False, False)
+    if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= 4096 or \
+            not isinstance(wrench, bool) or not isinstance(tilt, bool):
+        raise PolicyFileError(f"{path}: no valid observation size and kind")
+    if not all(isinstance(v, (list, tuple, np.ndarray)) and len(v) == size and
                all(isinstance(x, (int, float, np.floating)) and np.isfinite(x) for x in v) for v in (offset, scale)):
         raise PolicyFileError(f"{path}: no valid observation normalisation")
     hidden, history = data.get("hidden"), data.get("history", 1)
@@ -126,10 +191,19 @@ def load_actor(path) -> ResidualActor:
         raise PolicyFileError(f"{path}: no valid 'history': {history!r}")
     if action_dims not in ACTION_DIMS:
         raise PolicyFileError(f"{path}: action_dims {action_dims!r} is not one of {ACTION_DIMS}")
+    if observation is not None:
+        want = (observation.size, bool(observation.wrench), bool(observation.tilt),
+                observation.history)
+        if (size, wrench, tilt, history) != want:
+            raise PolicyFileError(
+                f"{path}: made for observations of size {size} (wrench {wrench}, tilt {tilt}) "
+                f"x history {history}; the task observes size {want[0]} (wrench {want[1]}, "
+                f"tilt {want[2]}) x history {want[3]}")
     if not isinstance(data.get("state_dict"), dict):
         raise PolicyFileError(f"{path}: no weights ('state_dict')")
     try:
-        actor = ResidualActor(hidden, history, action_dims, obs_offset=offset, obs_scale=scale)
+        actor = ResidualActor(hidden, history, action_dims, obs_offset=offset, obs_scale=scale,
+                              wrench=wrench, tilt=tilt)
     except (TypeError, ValueError) as e:
         raise PolicyFileError(f"{path}: {e}") from None
     try:

@@ -20,6 +20,7 @@ from models.residual_actor import ResidualActor
 from models.panda import ARM_EFFORT_LIMITS
 from systems.control.body_frame_pose import BodyFramePose
 from systems.control.cartesian_impedance_controller import CartesianImpedanceController
+from systems.control.external_wrench_estimator import ExternalWrenchEstimator
 from systems.control.finger_controller import FingerController
 from systems.control.trajectory_substepper import TrajectorySubstepper
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
@@ -67,7 +68,22 @@ def _check_nominal(system, context):
     assert np.linalg.norm(system.GetOutputPort("a_n").Eval(context)) > 0   # it moves
 
 
+def _check_wrench_estimator(system, context):
+    # No contact force, a load of mass m the model expects to weigh on the
+    # joints: the estimate at C is m g upward, and (C on the load's axis
+    # below its centre of mass) no horizontal force.
+    m = PLANT.GetBodyByName("payload").default_mass()
+    F = system.GetOutputPort("F_C_W").Eval(context)
+    np.testing.assert_allclose(F[3:], [0, 0, 9.81 * m], atol=1e-6)
+
+
 CASES = {
+    ExternalWrenchEstimator: (
+        lambda: ExternalWrenchEstimator(PLANT, TOOL_FRAME, load_body="payload",
+                                        load_weight_in_contact=True),
+        {"panda_state": np.concatenate([Q, np.zeros(7)]), "tau_external": np.zeros(7)},
+        {"F_C_W": 6}, {("tau_external", "F_C_W"): True, ("panda_state", "F_C_W"): True},
+        _check_wrench_estimator),
     CartesianImpedanceController: (
         lambda: CartesianImpedanceController(PLANT, TOOL_FRAME),
         {"panda_state": np.concatenate([Q, np.zeros(7)]), "X_WC_desired": X_WC0,

@@ -8,7 +8,14 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 OBSERVATION_SIZE = 10
+WRENCH_SIZE = 6
+TILT_SIZE = 2
 SLIP_REWARD = -2.0
+
+
+def observation_size(wrench: bool = False, tilt: bool = False) -> int:
+    """Size of one observation: the thesis's 10, + 6 with the wrench, + 2 with the tilt."""
+    return OBSERVATION_SIZE + WRENCH_SIZE * bool(wrench) + TILT_SIZE * bool(tilt)
 
 
 def quaternion_error(R_des: RotationMatrix, R: RotationMatrix) -> np.ndarray:
@@ -24,8 +31,17 @@ class PegHoleObserver(LeafSystem):
     Numeric parameter ``hole_estimate_error`` (dx, dy, dz in m, dyaw in rad):
     the estimated hole frame is the true one displaced by it; drawn at reset.
 
+    With ``wrench``, input ``F_C_W`` (6: torque N m about the peg bottom C,
+    force N, in the world: the external wrench estimate,
+    systems.control.external_wrench_estimator).
+
     Outputs: ``observations`` (P_t 3, Q_t 4, P_g 3: the step's position and
-    quaternion error and the peg position, all in the estimated hole frame),
+    quaternion error and the peg position, all in the estimated hole frame;
+    with ``wrench`` then f 3 (N) and the torque about C 3 (N m) in the
+    estimated hole frame; with ``tilt`` then the horizontal components (x, y
+    in the estimated hole frame, about sin of the angle) of the peg axis
+    measured (X_WP_true, a motion-capture measurement) minus the axis the
+    grasp model puts it at (X_WP): the peg's tilt in the hand),
     ``p_HP_estimated`` (3), ``reward`` (-||p_HP|| in the true frame, -2 once the
     peg has slipped), ``success`` (1 when the peg bottom is within
     ``success_tolerance`` of the hole bottom in height and within
@@ -35,7 +51,8 @@ class PegHoleObserver(LeafSystem):
     grasp model puts it)."""
 
     def __init__(self, X_WH: RigidTransform, *, success_tolerance: float = 0.005,
-                 lateral_tolerance: float = 0.0055, slip_tolerance: float = 0.01):
+                 lateral_tolerance: float = 0.0055, slip_tolerance: float = 0.01,
+                 wrench: bool = False, tilt: bool = False):
         super().__init__()
         if min(success_tolerance, lateral_tolerance, slip_tolerance) <= 0:
             raise ValueError("success_tolerance, lateral_tolerance and slip_tolerance "
@@ -45,8 +62,11 @@ class PegHoleObserver(LeafSystem):
         self._goal = self.DeclareAbstractInputPort("X_WP_goal", AbstractValue.Make(RigidTransform()))
         self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
         self._X_true = self.DeclareAbstractInputPort("X_WP_true", AbstractValue.Make(RigidTransform()))
+        self._wrench = self.DeclareVectorInputPort("F_C_W", 6) if wrench else None
+        self._tilt = bool(tilt)
         self._error = self.DeclareNumericParameter(BasicVector(np.zeros(4)))
-        self.DeclareVectorOutputPort("observations", OBSERVATION_SIZE, self._CalcObservations)
+        self.DeclareVectorOutputPort("observations", observation_size(wrench, tilt),
+                                     self._CalcObservations)
         self.DeclareVectorOutputPort("p_HP_estimated", 3, self._CalcEstimated)
         self.DeclareVectorOutputPort("reward", 1, self._CalcReward)
         self.DeclareVectorOutputPort("success", 1, self._CalcSuccess)
@@ -63,9 +83,17 @@ class PegHoleObserver(LeafSystem):
     def observation(self, context) -> np.ndarray:
         X_HW = self.X_WH_estimated(context).inverse()
         goal, X = X_HW @ self._goal.Eval(context), X_HW @ self._X_WP.Eval(context)
-        return np.concatenate([goal.translation() - X.translation(),
-                               quaternion_error(goal.rotation(), X.rotation()),
-                               X.translation()])
+        parts = [goal.translation() - X.translation(),
+                 quaternion_error(goal.rotation(), X.rotation()), X.translation()]
+        R_HW = X_HW.rotation().matrix()
+        if self._wrench is not None:
+            F = self._wrench.Eval(context)
+            parts += [R_HW @ F[3:], R_HW @ F[:3]]
+        if self._tilt:
+            z_true = self._X_true.Eval(context).rotation().matrix()[:, 2]
+            z_model = self._X_WP.Eval(context).rotation().matrix()[:, 2]
+            parts.append((R_HW @ (z_true - z_model))[:2])
+        return np.concatenate(parts)
 
     def p_HP_true(self, context) -> np.ndarray:
         return (self._X_WH.inverse() @ self._X_true.Eval(context)).translation()
