@@ -32,15 +32,24 @@ class PegInHoleEnv(gym.Env):
     ``end_depth`` > 0 (m) is for training: the episode also ends, counted a
     success, once the peg is that deep in the hole (true frame), where the
     mixer leaves the rest of the descent to the nominal policy; no samples are
-    then spent on a descent the residual does not act on."""
+    then spent on a descent the residual does not act on.
+
+    ``lateral_penalty`` (per m, default 0) is training shaping: minus it times
+    the peg bottom's horizontal distance from the hole axis (true frame). The
+    thesis's reward hardly sees that distance on the block top: -||p_HP|| is
+    0.1300 m at the axis and 0.1301 m 5 mm off it."""
 
     metadata = {"render_modes": []}
 
     def __init__(self, config: PegInHoleConfig | None = None, action_penalty: float = 0.0,
-                 action_dims: int = ACTION_SIZE, end_depth: float = 0.0):
+                 action_dims: int = ACTION_SIZE, end_depth: float = 0.0,
+                 lateral_penalty: float = 0.0):
         super().__init__()
         if action_penalty < 0:
             raise ValueError("action_penalty must be >= 0")
+        if lateral_penalty < 0:
+            raise ValueError("lateral_penalty must be >= 0 (per m)")
+        self.lateral_penalty = float(lateral_penalty)
         if end_depth < 0:
             raise ValueError("end_depth must be >= 0 (m)")
         if action_dims not in ACTION_DIMS:
@@ -73,6 +82,10 @@ class PegInHoleEnv(gym.Env):
             np.concatenate([a, np.zeros(ACTION_SIZE - len(a))]))
         # Optional shaping: a residual costs what it moves (mean square, [-1, 1]).
         reward -= self.action_penalty * float(np.mean(a**2))
+        if self.lateral_penalty > 0:
+            observer = self.episode.task.observer
+            p = observer.p_HP_true(observer.GetMyContextFromRoot(self.episode.context))
+            reward -= self.lateral_penalty * float(np.hypot(p[0], p[1]))
         if (self._end_height is not None and not terminated
                 and self._down_in_hole(self._end_height)):
             terminated, info["success"], truncated = True, True, False

@@ -200,7 +200,8 @@ def make_inputs(d: Path) -> Path:
     for name, body in {"scn_unknown": "horizn: 3\n", "scn_tag": "scenario:\n  scene: !Glue {}\n",
                        "scn_type": "horizon: many\n", "scn_range": "pose_error: 5.0\n",
                        "scn_scene": "scenario:\n  scene: !PickPlaceScene\n    object_size: 0.5\n",
-                       "scn_broken": "horizon: [1\n"}.items():
+                       "scn_broken": "horizon: [1\n", "scn_history": "observation:\n  history: 0\n",
+                       "scn_spiral": "spiral:\n  pitch: -0.001\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
@@ -227,6 +228,12 @@ def make_inputs(d: Path) -> Path:
                 "state_dict": {}}, d / "nohidden.pt")
     torch.save({"format": PFORMAT, "version": 2, "hidden": ["x"], "obs_offset": [0.0] * 10,
                 "obs_scale": [1.0] * 10, "state_dict": {}}, d / "badhidden.pt")
+    torch.save({"format": PFORMAT, "version": 3, "hidden": [8], "observation_size": -4,
+                "obs_offset": [0.0] * 10, "obs_scale": [1.0] * 10, "state_dict": {}},
+               d / "badobs.pt")
+    torch.save({"format": PFORMAT, "version": 3, "hidden": [8], "observation_size": 18,
+                "wrench": True, "tilt": True, "obs_offset": [0.0] * 10, "obs_scale": [1.0] * 10,
+                "state_dict": {}}, d / "shortnorm.pt")
     (d / "pickle.pt").write_bytes(evil)
     # trajectories for track_trajectory
     (d / "traj3.csv").write_text("t,x,y,z\n0,1,2\n1,2,3\n")
@@ -459,12 +466,23 @@ def cases() -> list:
     C += _numbers("insert", [], "--episodes", ["0", "x"])
     C += _numbers("insert", [], "--hole-xy-error", ["10", "-0.1", "nan"])
     C += _numbers("insert", [], "--lam", ["1.5", "-0.1"])
+    C += _numbers("insert", [], "--horizon", ["0", "-3", "x"])
     C += [Case("insert", ["--policy", ","], "--policy", "--policy ,"),
           Case("insert", ["--policy", "teleport"], "teleport", "--policy unknown"),
           Case("insert", ["--policy", "residual:{in}/pickle.pt"], "pickle.pt", "--policy a pickle"),
           Case("insert", ["--policy", "residual:{in}/nohidden.pt"], "nohidden.pt",
                "--policy without hidden"),
           Case("insert", ["--preset", "loose"], "--preset", "--preset loose"),
+          Case("insert", ["--grasp", "glue"], "--grasp", "--grasp glue"),
+          Case("insert", ["--friction", "sticky"], "--friction", "--friction sticky"),
+          Case("insert", ["--scenario", "{in}/scn_history.yaml"], "history",
+               "--scenario observation history 0"),
+          Case("insert", ["--scenario", "{in}/scn_spiral.yaml"], "spiral",
+               "--scenario spiral pitch < 0"),
+          Case("insert", ["--policy", "residual:{in}/badobs.pt"], "observation size",
+               "--policy bad observation size"),
+          Case("insert", ["--policy", "residual:{in}/shortnorm.pt"], "normalisation",
+               "--policy normalisation shorter than its observation"),
           Case("insert", ["--scenario", "{in}/scn_tag.yaml"], "Glue", "--scenario bad tag"),
           Case("insert", ["--policy", "nominal,spiral", "--record", "{out}/r.html"], "--record",
                "--record two policies")]

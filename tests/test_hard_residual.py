@@ -278,3 +278,32 @@ def test_the_diagram_refuses_an_actor_of_another_observation():
     actor = ResidualActor([8], action_dims=2, **_normalization(True, True))
     with pytest.raises(ValueError, match="1 x 10"):
         MakePegInHole(PegInHoleConfig(), residual_actor=actor)
+
+
+def test_insert_runs_a_stacked_wrench_policy_with_the_observation_its_file_records(tmp_path):
+    import json
+    from apps import insert
+    actor = ResidualActor([8], history=2, action_dims=2, **_normalization(True, True))
+    save_actor(actor, tmp_path / "stacked.pt")
+    assert insert.main(["--policy", f"residual:{tmp_path / 'stacked.pt'}", "--episodes", "1",
+                        "--horizon", "2", "--preset", "tight", "--grasp", "friction",
+                        "--json", str(tmp_path / "r.json")]) == 0
+    summary = json.loads((tmp_path / "r.json").read_text())
+    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 2}
+    assert summary["grasp"] == "friction" and summary["preset"] == "tight"
+    assert summary["records"][0]["steps"] == 2
+
+
+def test_the_tight_scenario_file_is_the_hard_condition_of_the_command_line():
+    from apps.insert import build_parser, make_task_config
+    from diagrams.tasks import SCENARIOS
+    a = make_task_config(build_parser().parse_args(
+        ["--scenario", str(SCENARIOS / "peg_in_hole_tight.yaml")]))
+    b = make_task_config(build_parser().parse_args(
+        "--preset tight --grasp friction --hole-xy-error 0.008".split()))
+    assert isinstance(a.scenario.grasp, FingerGrasp) and isinstance(b.scenario.grasp, FingerGrasp)
+    assert a.scene.radial_clearance == pytest.approx(0.0005) and a.scene.chamfer == 0
+    for name, value in dataclasses.asdict(a.scene).items():      # 0.051 and 0.05 + 2 x 0.0005
+        assert getattr(b.scene, name) == (pytest.approx(value, rel=1e-12)
+                                          if isinstance(value, float) else value), name
+    assert (a.hole_xy_error, a.horizon) == (b.hole_xy_error, b.horizon) == (0.008, 60)
