@@ -57,6 +57,8 @@ def build_parser():
                    help="lambda in region III (region mode) or everywhere (constant mode)")
     p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the hole's walls (default: the PegHoleScene default)")
+    p.add_argument("--top-contact", default=None, choices=["hydroelastic", "point"],
+                   help="contact model of the block's top surface (default: the PegHoleScene default)")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -123,8 +125,9 @@ def make_task_config(args):
     scene = config.scene
     if args.preset is not None:
         scene = peg_hole_preset(args.preset, friction=scene.friction,
-                                wall_contact=scene.wall_contact)
-    extra = {} if args.wall_contact is None else {"wall_contact": args.wall_contact}
+                                wall_contact=scene.wall_contact, top_contact=scene.top_contact)
+    extra = {k: v for k, v in (("wall_contact", args.wall_contact),
+                               ("top_contact", args.top_contact)) if v is not None}
     if args.friction is not None:
         extra["friction"] = FRICTION[args.friction]
     scene = dataclasses.replace(scene, **extra)
@@ -148,7 +151,8 @@ def grasp_name(config) -> str:
 def preset_name(scene) -> str:
     from models.scenes.peg_hole import PRESETS, peg_hole_preset
     for name in PRESETS:
-        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact) == scene:
+        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact,
+                           top_contact=scene.top_contact) == scene:
             return name
     return "custom"
 
@@ -167,6 +171,7 @@ def run_policy(args, name, meshcat=None):
         raise KeyboardInterrupt
     return dict(policy=name, preset=preset_name(config.scene), grasp=grasp_name(config),
                 friction=config.scene.friction, wall_contact=config.scene.wall_contact,
+                top_contact=config.scene.top_contact,
                 radial_clearance_m=config.scene.radial_clearance,
                 hole_xy_error=config.hole_xy_error, horizon=config.horizon,
                 observation=dataclasses.asdict(config.observation),
