@@ -70,6 +70,9 @@ class EnvConfig:
     # the hole (m; the mixer's inserted_depth leaves the rest to the nominal
     # descent); 0 trains on the full task. Evaluation is always the full task.
     end_depth: float = 0.0
+    # Reward shaping (per m): minus this times the peg's horizontal distance
+    # from the hole axis (diagrams.gym_env.PegInHoleEnv); 0: the thesis's reward.
+    lateral_penalty: float = 0.0
 
 
 @dataclass
@@ -94,6 +97,7 @@ _RANGES = {  # (section, field): (low, high[, "open": low excluded])
     ("td3", "gradient_steps"): (1, 10**6), ("td3", "target_policy_noise"): (0.0, 10.0),
     ("td3", "target_noise_clip"): (0.0, 10.0), ("td3", "checkpoint_every"): (1, 10**9),
     ("env", "action_penalty"): (0.0, 10.0**6), ("env", "end_depth"): (0.0, 1.0),
+    ("env", "lateral_penalty"): (0.0, 10.0**6),
 }
 
 

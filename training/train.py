@@ -56,7 +56,8 @@ def make_env(config: TrainConfig, rank: int):
     from diagrams.gym_env import PegInHoleEnv
     e = config.env
     env = Monitor(PegInHoleEnv(config.task, action_penalty=e.action_penalty,
-                               action_dims=e.action_dims, end_depth=e.end_depth))
+                               action_dims=e.action_dims, end_depth=e.end_depth,
+                               lateral_penalty=e.lateral_penalty))
     env.reset(seed=config.seed * 1000 + rank)      # seeds the env's generator
     return env
 
@@ -79,14 +80,17 @@ def make_vec_env(config: TrainConfig):
     return env
 
 
-def _features_extractor():
+def _features_extractor(observation):
+    """The actor's and critics' input: the task's observation (``task.observation``:
+    its kind and stacked history) normalised as the exported actor does."""
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-    from models.residual_actor import ObservationNormalizer, OBSERVATION_SIZE
+    from models.residual_actor import ObservationNormalizer, observation_normalization
+    offset, scale = observation_normalization(observation.wrench, observation.tilt)
 
     class NormalizedObservation(BaseFeaturesExtractor):
         def __init__(self, observation_space):
-            super().__init__(observation_space, OBSERVATION_SIZE)
-            self.normalize = ObservationNormalizer()
+            super().__init__(observation_space, observation.stacked_size)
+            self.normalize = ObservationNormalizer(observation.history, offset, scale)
 
         def forward(self, x):
             return self.normalize(x)
@@ -107,7 +111,8 @@ def make_model(config: TrainConfig, env):
                 policy_delay=t.policy_delay, target_policy_noise=t.target_policy_noise,
                 target_noise_clip=t.target_noise_clip, seed=config.seed, device="cpu",
                 policy_kwargs=dict(net_arch=dict(pi=list(t.hidden), qf=list(t.critic_hidden)),
-                                   features_extractor_class=_features_extractor()))
+                                   features_extractor_class=_features_extractor(
+                                       config.task.observation)))
     with torch.no_grad():       # the residual starts at exactly zero (Silver et al.)
         for actor in (model.actor, model.actor_target):
             actor.mu[-2].weight.zero_()
@@ -116,8 +121,11 @@ def make_model(config: TrainConfig, env):
 
 
 def export_actor(model, config: TrainConfig):
-    from models.residual_actor import ResidualActor
-    actor = ResidualActor(config.td3.hidden, action_dims=config.env.action_dims)
+    from models.residual_actor import ResidualActor, observation_normalization
+    o = config.task.observation
+    offset, scale = observation_normalization(o.wrench, o.tilt)
+    actor = ResidualActor(config.td3.hidden, o.history, config.env.action_dims,
+                          obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 

@@ -1,5 +1,10 @@
 # Peg-in-hole at 0.5 mm radial clearance, no chamfer, the peg held by friction
-# between the fingers (so it can slip), 8 mm hole-position error.
+# between the fingers (so it can slip and tilt), 8 mm hole-position error: the
+# hard condition of docs/hard_residual.md. The same as
+#     python -m apps.insert --preset tight --grasp friction --hole-xy-error 0.008
+# but for the spiral, whose pitch here suits the clearance (tuned on validation
+# seeds 7000-7019, docs/hard_residual.md; the command line's spiral keeps the
+# thesis geometry's).
 scenario:
   grasp: !FingerGrasp
     max_force: 60.0
@@ -9,3 +14,9 @@ scenario:
     hole_diameter: 0.051
 horizon: 60
 hole_xy_error: 0.008
+spiral:
+  pitch: 0.001
+  arc_step: 0.010
+  max_radius: 0.012
+  inside_depth: 0.002
+  lift: 0.0
