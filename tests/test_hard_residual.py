@@ -307,3 +307,25 @@ def test_the_tight_scenario_file_is_the_hard_condition_of_the_command_line():
         assert getattr(b.scene, name) == (pytest.approx(value, rel=1e-12)
                                           if isinstance(value, float) else value), name
     assert (a.hole_xy_error, a.horizon) == (b.hole_xy_error, b.horizon) == (0.008, 60)
+
+
+def test_training_library_learns_on_the_task_observation_and_exports_it():
+    from training.config import EnvConfig, TD3Config, TrainConfig
+    from training.train import export_actor, make_model, make_vec_env
+    config = TrainConfig(td3=TD3Config(n_envs=1, hidden=[8], learning_starts=10),
+                         env=EnvConfig(action_dims=3, lateral_penalty=10.0),
+                         task=tight_friction_config(horizon=2, observation=ObservationConfig(
+                             wrench=True, tilt=True, history=2)))
+    env = make_vec_env(config)
+    try:
+        model = make_model(config, env)
+        obs = env.reset()
+        assert obs.shape == (1, 36)
+        actor = export_actor(model, config)
+        assert (actor.observation_size, actor.history, actor.wrench, actor.tilt) == (18, 2, True, True)
+        x = torch.randn(4, 36) * 0.01 + torch.as_tensor(obs)
+        with torch.no_grad():
+            model.actor.mu[-2].weight.normal_()           # a non-zero actor
+            torch.testing.assert_close(export_actor(model, config)(x), model.actor(x))
+    finally:
+        env.close()
