@@ -1,11 +1,11 @@
 # Training run of the hard condition's residual (docs/hard_residual.md, issue 15):
-# wrench + tilt + 3 stacked (54-D observation; shipped as models/policies/residual_tight.pt); a 3-D residual (dx, dy, dz), 3000 steps, 1 environment, shaping
+# wrench + tilt + 3 stacked (54-D observation; shipped as models/policies/residual_tight.pt); a 3-D residual (dx, dy, dz), 12000 steps (run first to 3000, then continued), 1 environment, shaping
 # env.lateral_penalty 10 per m. Reproduce with
 #     python -m apps.train_residual --out runs/L3_wts3 --config models/training/residual_tight.yaml
-# (19 min on 2 cores shared with other jobs). Written by yaml_dump_typed.
+# (18.9 min for the first 3000 steps on 2 cores shared with other jobs, 12.8 min for the rest). Written by yaml_dump_typed.
 seed: 0
 td3:
-  total_steps: 3000
+  total_steps: 12000
   n_envs: 1
   batch_size: 128
   hidden: [64, 64]
