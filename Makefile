@@ -3,6 +3,7 @@ PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+EXTRAS_STAMP := $(VENV)/.installed-extras
 
 .PHONY: setup demo test clean
 
@@ -12,12 +13,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# `make test` adds the optional extras so that their tests run: [ray] (sweeps and
+# parallel evaluation, about 250 MB, docs/experiments.md) and [video] (MediaPipe and
+# OpenCV, about 770 MB, docs/video.md); 25 to 45 s each with a warm pip cache.
+# `make demo` needs neither.
+$(EXTRAS_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/pip install --quiet -e '.[test,ray,video]'
+	touch $(EXTRAS_STAMP)
+
 setup: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m apps.demo
 
-test: $(STAMP)
+test: $(EXTRAS_STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:

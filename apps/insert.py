@@ -5,6 +5,7 @@ with the residual policies and the geometry options of the thesis.
     python -m apps.insert --policy nominal --episodes 20 --seed 0 --json out.json
     python -m apps.insert --policy spiral --hole-xy-error 0.008 --episodes 100
     python -m apps.insert --preset tight --grasp friction --hole-xy-error 0.008 --policy nominal,spiral
+    python -m apps.insert --policy spiral --episodes 100 --workers 2    # 2 Ray workers
 
 The hard condition of docs/hard_residual.md (0.5 mm radial clearance, the peg
 held by friction between the fingers, 8 mm hole error) is the scenario file
@@ -22,7 +23,7 @@ import sys
 from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, checked, float_in,
                          input_file, length_m, positive_int, prepare_output, run_main, seed,
                          serve_until_interrupted, start_meshcat, write_json)
-from apps.run_task import print_summary
+from apps.run_task import add_workers_argument, check_workers, print_summary
 
 
 def build_parser():
@@ -59,6 +60,7 @@ def build_parser():
                    help="contact model of the hole's walls (default: the PegHoleScene default)")
     p.add_argument("--top-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the block's top surface (default: the PegHoleScene default)")
+    add_workers_argument(p)
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
@@ -166,7 +168,8 @@ def run_policy(args, name, meshcat=None):
     options = {} if actor is None or actor.history > 1 else {"residual_actor": actor}
     records, interrupted = run_episodes(
         "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
-        meshcat=meshcat, record=args.record, desc=name.split("/")[-1], **options)
+        meshcat=meshcat, record=args.record, desc=name.split("/")[-1],
+        workers=args.workers, **options)
     if not records:
         raise KeyboardInterrupt
     return dict(policy=name, preset=preset_name(config.scene), grasp=grasp_name(config),
@@ -191,6 +194,7 @@ def main_impl(argv=None):
         make_policy(name, make_task_config(args))
     if args.record and len(names) > 1:
         raise UsageError("--record takes one policy")
+    check_workers(args)
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     summaries = []
     for name in names:
