@@ -300,7 +300,7 @@ def test_the_tight_scenario_file_is_the_hard_condition_of_the_command_line():
     a = make_task_config(build_parser().parse_args(
         ["--scenario", str(SCENARIOS / "peg_in_hole_tight.yaml")]))
     b = make_task_config(build_parser().parse_args(
-        "--preset tight --grasp friction --hole-xy-error 0.008".split()))
+        "--preset tight --grasp friction --hole-xy-error 0.008 --top-contact hydroelastic".split()))
     assert isinstance(a.scenario.grasp, FingerGrasp) and isinstance(b.scenario.grasp, FingerGrasp)
     assert a.scene.radial_clearance == pytest.approx(0.0005) and a.scene.chamfer == 0
     for name, value in dataclasses.asdict(a.scene).items():      # 0.051 and 0.05 + 2 x 0.0005

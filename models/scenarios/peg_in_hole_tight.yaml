@@ -1,7 +1,7 @@
 # Peg-in-hole at 0.5 mm radial clearance, no chamfer, the peg held by friction
 # between the fingers (so it can slip and tilt), 8 mm hole-position error: the
 # hard condition of docs/hard_residual.md. The same as
-#     python -m apps.insert --preset tight --grasp friction --hole-xy-error 0.008
+#     python -m apps.insert --preset tight --grasp friction --hole-xy-error 0.008 --top-contact hydroelastic
 # but for the spiral, whose pitch here suits the clearance (tuned on validation
 # seeds 7000-7019, docs/hard_residual.md; the command line's spiral keeps the
 # thesis geometry's).
@@ -12,6 +12,8 @@ scenario:
   scene: !PegHoleScene
     peg_diameter: 0.05
     hole_diameter: 0.051
+    # Measured so (docs/hard_residual.md), before main's default became point.
+    top_contact: hydroelastic
 horizon: 60
 hole_xy_error: 0.008
 spiral:
