@@ -279,6 +279,21 @@ def write_json(path, data) -> None:
     write_text(path, dumps_json(data))
 
 
+def is_interrupt(exc) -> bool:
+    """A Ctrl-C: a KeyboardInterrupt, or an ImportError raised from one (a
+    Ctrl-C that lands while a compiled module, e.g. a lazily imported part of
+    pydrake, initialises: pybind11 re-raises it as "initialization failed")."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        if not isinstance(exc, ImportError):
+            return False
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 class ResultsWriter:
     """Collect an app's records; write them, finished or interrupted, as one JSON file.
 
@@ -330,7 +345,7 @@ class ResultsWriter:
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
             self.write(False)
-        elif issubclass(exc_type, KeyboardInterrupt):
+        elif is_interrupt(exc):
             self.write(True)
             if self.path is not None:
                 print(f"interrupted: {len(self.records)} finished record(s) written to {self.path}",
@@ -358,6 +373,11 @@ def run_main(fn, argv=None) -> int:
         print(f"error: {_one_line(e.code)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        print("interrupted (Ctrl-C)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ImportError as e:
+        if not is_interrupt(e):
+            raise
         print("interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (UsageError, ValueError) as e:  # ValueError: invalid configuration values

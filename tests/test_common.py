@@ -179,3 +179,30 @@ def test_checked_names_the_flag():
         common.checked("--preset", build, "loose")
     with pytest.raises(common.UsageError, match="^--task: unknown 'x'$"):
         common.checked("--task", {"a": 1}.__getitem__, "x")
+
+
+def _interrupted_import():
+    """What a Ctrl-C during a compiled module's initialisation looks like."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as e:
+        raise ImportError("initialization failed") from e
+
+
+def test_a_ctrl_c_during_a_lazy_import_is_an_interrupt(tmp_path, capsys):
+    assert common.run_main(lambda argv: _interrupted_import()) == 130
+    assert "interrupted" in capsys.readouterr().err
+    with pytest.raises(ImportError):
+        with common.ResultsWriter(tmp_path / "r.json") as results:
+            results.add({"i": 0})
+            _interrupted_import()
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["interrupted"] is True and data["n_records"] == 1
+
+
+def test_a_genuine_import_error_is_not_an_interrupt():
+    def missing(argv):
+        import no_such_module_d2a  # noqa: F401
+    with pytest.raises(ImportError):
+        common.run_main(missing)
+    assert not common.is_interrupt(ImportError("x"))
