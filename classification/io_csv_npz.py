@@ -69,16 +69,21 @@ def _validate_with_lines(arr, header, lines, file, label, max_gap):
         raise
 
 
-def read_csv(path, *, label=None, max_gap=DEFAULT_MAX_GAP) -> Demonstration:
-    """Read one demonstration CSV (header ``t,<34 channel names>``)."""
+def read_text_file(path) -> str:
+    """The text of ``path``; DemonstrationError naming the file when it
+    cannot be read or is not text."""
     path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_text()
     except UnicodeDecodeError:
         raise DemonstrationError("not a text file", file=path) from None
     except OSError as e:
         raise DemonstrationError(f"cannot read: {e.strerror}", file=path) from None
-    return parse_csv_text(text, file=path, label=label, max_gap=max_gap)
+
+
+def read_csv(path, *, label=None, max_gap=DEFAULT_MAX_GAP) -> Demonstration:
+    """Read one demonstration CSV (header ``t,<34 channel names>``)."""
+    return parse_csv_text(read_text_file(path), file=Path(path), label=label, max_gap=max_gap)
 
 
 def demonstration_to_csv_text(demo: Demonstration) -> str:

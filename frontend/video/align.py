@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from classification.io_csv_npz import read_text_file
 from classification.schema import OBJECT_CHANNELS, TIME_COLUMN, DemonstrationError
 
 TRACK_COLUMNS = (TIME_COLUMN,) + OBJECT_CHANNELS
@@ -117,14 +118,7 @@ def parse_object_track(text: str, *, file=None) -> ObjectTrack:
 
 def read_object_track(path) -> ObjectTrack:
     """Read a track CSV (see the module's docstring)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise DemonstrationError("not a text file", file=path) from None
-    except OSError as e:
-        raise DemonstrationError(f"cannot read: {e.strerror}", file=path) from None
-    return parse_object_track(text, file=path)
+    return parse_object_track(read_text_file(path), file=Path(path))
 
 
 def latest_sample_indices(t_track, t_query) -> np.ndarray:
