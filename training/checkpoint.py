@@ -6,8 +6,14 @@ and ``save_replay_buffer`` is a plain pickle: a crafted run folder would run cod
 a checkpoint folder holds only
 
 * ``state.json``: format marker, version, SB3's counters (``num_timesteps``,
-  ``_n_updates``, ``_episode_num``) and the SHA-256 of the three data files; written
-  last, so a checkpoint torn by a crash while saving (new data, old state) is detected;
+  ``_n_updates``, ``_episode_num``), the state of every random generator that training
+  draws from (``rng``: Python's ``random``, numpy's global generator, which SB3's action
+  noise and replay-buffer sampling use, torch's CPU generator, which TD3's target-policy
+  noise uses, and the action space's generator, which draws the random actions before
+  ``learning_starts``), what the caller adds (``run``: JSON, e.g. the config and the
+  environments' episode draws, :mod:`training.train`) and the SHA-256 of the three data
+  files; written last, so a checkpoint torn by a crash while saving (new data, old
+  state) is detected;
 * ``policy.pt``: ``model.policy.state_dict()`` (actor, critic and their targets), and
   ``optimizers.pt``: the actor's and the critic's optimizer ``state_dict``; both
   ``torch.save`` of tensors and numbers, read with ``torch.load(weights_only=True)``;
@@ -16,7 +22,9 @@ a checkpoint folder holds only
   with ``numpy.load(allow_pickle=False)`` and checked against the model's buffer.
 
 Resuming builds a fresh model from the run's configuration (no class or object comes
-from the files) and restores these into it. Every problem raises
+from the files) and restores these into it, the generators last: the model continues as
+if it had never stopped (what the environments need for that is the caller's,
+:mod:`training.train`). Every problem raises
 :class:`CheckpointError` naming the file.
 """
 
@@ -31,7 +39,7 @@ import numpy as np
 from d2a_io import save_npz, write_bytes, write_json
 
 FORMAT = "d2a-td3-checkpoint"
-VERSION = 1
+VERSION = 2       # 2: the generators (rng) and the caller's run record
 STATE = "state.json"
 POLICY = "policy.pt"
 OPTIMIZERS = "optimizers.pt"
@@ -52,8 +60,61 @@ def _torch_bytes(obj) -> bytes:
     return buf.getvalue()
 
 
-def save(model, folder) -> Path:
-    """Write ``model``'s checkpoint (an SB3 TD3 with a ``ReplayBuffer``) into ``folder``."""
+def rng_state(model) -> dict:
+    """The state of every generator that ``model``'s training draws from, as JSON data."""
+    import random
+    import torch
+    version, internal, gauss_next = random.getstate()
+    name, key, pos, has_gauss, cached = np.random.get_state()
+    return {"python": {"version": int(version), "state": [int(k) for k in internal],
+                       "gauss_next": gauss_next},
+            "numpy": {"bit_generator": str(name), "key": [int(k) for k in key], "pos": int(pos),
+                      "has_gauss": int(has_gauss), "cached_gaussian": float(cached)},
+            "torch": [int(b) for b in torch.get_rng_state()],
+            "action_space": model.action_space.np_random.bit_generator.state}
+
+
+def _check_rng(rng, path) -> None:
+    """The shapes and ranges of :func:`rng_state`'s record (CheckpointError naming ``path``)."""
+    import torch
+
+    def ints(x, n, hi):
+        return (isinstance(x, list) and len(x) == n and all(
+            isinstance(k, int) and not isinstance(k, bool) and 0 <= k < hi for k in x))
+    bad = CheckpointError(f"{path}: rng is not the state of the training's generators")
+    if not isinstance(rng, dict) or set(rng) != {"python", "numpy", "torch", "action_space"}:
+        raise bad
+    py, npy = rng["python"], rng["numpy"]
+    if not isinstance(py, dict) or not isinstance(py.get("version"), int) \
+            or not ints(py.get("state"), 625, 2**32) \
+            or not (py.get("gauss_next") is None or isinstance(py.get("gauss_next"), float)):
+        raise CheckpointError(f"{path}: rng.python is not a state of Python's random")
+    if not isinstance(npy, dict) or npy.get("bit_generator") != "MT19937" \
+            or not ints(npy.get("key"), 624, 2**32) or not ints([npy.get("pos")], 1, 625) \
+            or npy.get("has_gauss") not in (0, 1) or not isinstance(npy.get("cached_gaussian"), float):
+        raise CheckpointError(f"{path}: rng.numpy is not a state of numpy's MT19937")
+    if not ints(rng["torch"], torch.get_rng_state().numel(), 256):
+        raise CheckpointError(f"{path}: rng.torch is not a state of torch's CPU generator")
+    try:
+        np.random.PCG64().state = rng["action_space"]      # a scratch generator takes it
+    except (TypeError, ValueError, KeyError) as e:
+        raise CheckpointError(f"{path}: rng.action_space is not a PCG64 state ({type(e).__name__})") from None
+
+
+def _set_rng(model, rng) -> None:
+    import random
+    import torch
+    py, npy = rng["python"], rng["numpy"]
+    random.setstate((py["version"], tuple(py["state"]), py["gauss_next"]))
+    np.random.set_state((npy["bit_generator"], np.array(npy["key"], dtype=np.uint32), npy["pos"],
+                         npy["has_gauss"], npy["cached_gaussian"]))
+    torch.set_rng_state(torch.tensor(rng["torch"], dtype=torch.uint8))
+    model.action_space.np_random.bit_generator.state = rng["action_space"]
+
+
+def save(model, folder, run=None) -> Path:
+    """Write ``model``'s checkpoint (an SB3 TD3 with a ``ReplayBuffer``) into ``folder``,
+    with ``run`` (JSON data, or None) stored as the state's ``run`` for the caller."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     write_bytes(folder / POLICY, _torch_bytes(model.policy.state_dict()))
@@ -67,6 +128,7 @@ def save(model, folder) -> Path:
     save_npz(folder / REPLAY, arrays)
     write_json(folder / STATE, {"format": FORMAT, "version": VERSION, "num_timesteps": int(model.num_timesteps),
                                 "n_updates": int(model._n_updates), "episode_num": int(model._episode_num),
+                                "rng": rng_state(model), "run": run,
                                 "sha256": {name: _sha256(folder / name) for name in (POLICY, OPTIMIZERS, REPLAY)}})
     return folder
 
@@ -86,7 +148,8 @@ def exists(folder) -> bool:
 
 
 def read_state(folder) -> dict:
-    """The checkpoint's counters, checked (a JSON object of non-negative integers)."""
+    """The checkpoint's state, checked: non-negative integer counters, the generators'
+    states, the data files' checksums (``run`` is the caller's to check)."""
     path = Path(folder) / STATE
     legacy = [name for name in LEGACY if (Path(folder) / name).exists()]
     former = CheckpointError(f"{Path(folder) / legacy[0]}: a checkpoint of the former format "
@@ -101,11 +164,14 @@ def read_state(folder) -> dict:
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise former or CheckpointError(f"{path}: not a {FORMAT} state file")
     if state.get("version") != VERSION:
-        raise CheckpointError(f"{path}: version {state.get('version')!r}, this code reads {VERSION}")
+        why = (" (written before the generators were saved: it cannot be resumed exactly; "
+               "retrain it)") if state.get("version") == 1 else ""
+        raise CheckpointError(f"{path}: version {state.get('version')!r}, this code reads {VERSION}{why}")
     for key in ("num_timesteps", "n_updates", "episode_num"):
         v = state.get(key)
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise CheckpointError(f"{path}: {key} = {v!r} is not a non-negative integer")
+    _check_rng(state.get("rng"), path)
     sums = state.get("sha256")
     if not isinstance(sums, dict) or set(sums) != {POLICY, OPTIMIZERS, REPLAY}:
         raise CheckpointError(f"{path}: no checksums of {POLICY}, {OPTIMIZERS}, {REPLAY}")
@@ -202,3 +268,4 @@ def restore(model, folder, loaded) -> None:
     model.num_timesteps = state["num_timesteps"]
     model._n_updates = state["n_updates"]
     model._episode_num = state["episode_num"]
+    _set_rng(model, state["rng"])      # last: building the model drew from them

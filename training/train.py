@@ -13,8 +13,17 @@ A run folder holds
 
 Calling ``train`` again on the same folder with the same config returns the finished
 run's result without training (a larger ``td3.total_steps`` continues it), and resumes
-an unfinished one from its checkpoint; a folder holding another config is refused.
-Every file is read and checked before any environment or model is built.
+an unfinished one from its checkpoint; a folder holding another config is refused, and so
+is a checkpoint trained with another config than config.yaml's (an edited config.yaml),
+naming the field. Every file is read and checked before any environment or model is built.
+
+Resume is exact where the checkpoint falls between episodes: a run of N steps and one of
+N/2 steps continued to N write the same ``policy.pt`` bit for bit when an episode of every
+environment ended at step N/2 (the checkpoint holds every generator, and
+:mod:`training.resumable_env` replays the draw of the episode under way). A checkpoint
+taken mid-episode (Ctrl-C, ``checkpoint_every``) resumes with that episode started again
+from its beginning, with the same draw; from there on the run is not the uninterrupted
+one (docs/testing.md).
 """
 
 import csv
@@ -49,15 +58,17 @@ def make_env(config: TrainConfig, rank: int):
     """The training environment of worker ``rank``: ``PegInHoleEnv`` built from the whole
     task config (``config.task``) and ``config.env``; the only place the env is built, so
     that whatever the task config says reaches it. Its episodes are seeded from
-    ``config.seed * 1000 + rank``."""
+    ``config.seed * 1000 + rank``; each reset is recorded for an exact resume
+    (:class:`training.resumable_env.ResumableReset`)."""
     import torch
     torch.set_num_threads(1)
     from stable_baselines3.common.monitor import Monitor
     from diagrams.gym_env import PegInHoleEnv
     e = config.env
-    env = Monitor(PegInHoleEnv(config.task, action_penalty=e.action_penalty,
-                               action_dims=e.action_dims, end_depth=e.end_depth,
-                               lateral_penalty=e.lateral_penalty))
+    from training.resumable_env import ResumableReset
+    env = ResumableReset(Monitor(PegInHoleEnv(config.task, action_penalty=e.action_penalty,
+                                              action_dims=e.action_dims, end_depth=e.end_depth,
+                                              lateral_penalty=e.lateral_penalty)))
     env.reset(seed=config.seed * 1000 + rank)      # seeds the env's generator
     return env
 
@@ -123,24 +134,31 @@ def make_model(config: TrainConfig, env):
 
 
 def export_actor(model, config: TrainConfig):
+    """The model's actor in the project's weight format; draws nothing from torch's
+    generator (the new layers' initialisation runs on a fork of it), so that exporting
+    at a checkpoint leaves training as it was."""
+    import torch
     from models.residual_actor import ResidualActor, observation_normalization
     o = config.task.observation
     offset, scale = observation_normalization(o.wrench, o.tilt)
-    actor = ResidualActor(config.td3.hidden, o.history, config.env.action_dims,
-                          obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt)
+    with torch.random.fork_rng(devices=[]):
+        actor = ResidualActor(config.td3.hidden, o.history, config.env.action_dims,
+                              obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 
 
 def save_checkpoint(model, out: Path, config: TrainConfig):
-    """Networks, optimizers, replay buffer and counters (data only: training.checkpoint),
-    and the actor at this step in the project's weight format (policy_<steps>.pt, for
-    checkpoint selection)."""
+    """Networks, optimizers, replay buffer, counters and generators (data only:
+    training.checkpoint) with the run's record (its config, the draw of each env's episode
+    under way), and the actor at this step in the project's weight format
+    (policy_<steps>.pt, for checkpoint selection)."""
     from models.residual_actor import save_actor
     ck = out / "checkpoints"
     ck.mkdir(parents=True, exist_ok=True)
     save_actor(export_actor(model, config), ck / f"policy_{int(model.num_timesteps):06d}.pt")
-    checkpoint.save(model, ck)
+    checkpoint.save(model, ck, run={"config": dump_train_config(config),
+                                    "envs": model.get_env().env_method("reset_record")})
 
 
 def make_progress_callback(out: Path, config: TrainConfig, start_wall: float, progress: bool):
@@ -267,6 +285,66 @@ def _same_run(stored: TrainConfig, config: TrainConfig, out: Path) -> None:
                              "use another folder")
 
 
+def _fields(text: str):
+    """A dumped config as nested dicts (a YAML tag kept as the key ``!``)."""
+    import yaml
+
+    class _Tags(yaml.SafeLoader):
+        pass
+
+    def tagged(loader, suffix, node):
+        return dict(loader.construct_mapping(node, deep=True), **{"!": suffix})
+    _Tags.add_multi_constructor("!", tagged)
+    return yaml.load(text, Loader=_Tags)
+
+
+def _first_difference(a, b, where: str = ""):
+    """The dotted name of the first field where ``a`` and ``b`` differ, with both values,
+    or None where they are equal."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in list(a) + [k for k in b if k not in a]:
+            name = f"{where}.{key}" if where else str(key)
+            if key not in a or key not in b:
+                return name, a.get(key), b.get(key)
+            found = _first_difference(a[key], b[key], name)
+            if found:
+                return found
+        return None
+    return None if a == b else (where or "the config", a, b)
+
+
+def check_provenance(state: dict, config: TrainConfig, out: Path) -> list:
+    """The checkpoint's run record (``state["run"]``, :func:`save_checkpoint`) is of this
+    config: refuse a checkpoint trained with another one (config.yaml edited after it was
+    written), naming the field (only td3.total_steps may differ). Returns the envs' reset
+    records, checked."""
+    from training.resumable_env import ResumeRecordError, check_record
+    path = out / "checkpoints" / checkpoint.STATE
+    run = state.get("run")
+    if not isinstance(run, dict) or not isinstance(run.get("config"), str) \
+            or not isinstance(run.get("envs"), list):
+        raise RunFolderError(f"{path}: no record of the run's config and episodes")
+    try:
+        trained = load_train_config(data=run["config"])
+    except ValueError as e:
+        raise RunFolderError(f"{path}: its config does not load ({' '.join(str(e).split())[:200]})") from None
+    found = _first_difference(_fields(dump_train_config(replace(trained, **{"td3.total_steps": 1}))),
+                              _fields(dump_train_config(replace(config, **{"td3.total_steps": 1}))))
+    if found:
+        name, then, now = found
+        raise RunFolderError(f"{path}: the checkpoint was trained with {name} = {then!r}, "
+                             f"{out / CONFIG} says {now!r} (edited after the run started?): "
+                             "resuming would continue the old run under the new name; "
+                             "restore the field or use another folder")
+    if len(run["envs"]) != config.td3.n_envs:
+        raise RunFolderError(f"{path}: {len(run['envs'])} env records, the run has "
+                             f"{config.td3.n_envs} envs")
+    try:
+        return [check_record(r) for r in run["envs"]]
+    except ResumeRecordError as e:
+        raise RunFolderError(f"{path}: {e}") from None
+
+
 def _trim_progress(out: Path, upto: int) -> None:
     """Keep progress.csv's episodes up to the checkpoint being resumed (``upto`` steps; 0:
     none): a session killed without a checkpoint (SIGKILL, a lost node) logged episodes
@@ -309,6 +387,7 @@ def train(config: TrainConfig, out_dir, *, progress: bool = True) -> dict:
         if checkpoint.exists(out / "checkpoints") or any(
                 (out / "checkpoints" / name).exists() for name in checkpoint.LEGACY):
             loaded = checkpoint.load(out / "checkpoints")
+            env_records = check_provenance(loaded[0], config, out)
     import torch
     torch.set_num_threads(1)     # measured: 2 threads made each TD3 update 10x slower here
     env = make_vec_env(config)
@@ -319,6 +398,8 @@ def train(config: TrainConfig, out_dir, *, progress: bool = True) -> dict:
         except checkpoint.CheckpointError:
             env.close()
             raise
+        for i, record in enumerate(env_records):     # the episodes under way, drawn again
+            env.env_method("resume_from", record, indices=[i])
     out.mkdir(parents=True, exist_ok=True)
     _trim_progress(out, model.num_timesteps if loaded is not None else 0)
     write_text(out / CONFIG, dump_train_config(config))
