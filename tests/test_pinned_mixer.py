@@ -1,0 +1,73 @@
+"""The lambda mixer (eq. 4.2) pinned in every mode and every region, through its ports:
+lambda by hand from the mode's definition (docs/peg_in_hole.md, the class docstring),
+a_t = lambda a_n + (1 - lambda) a_l scaled to 10 mm and pi/50 rad, worked out by hand
+with actions small enough that no clipping applies."""
+
+import numpy as np
+import pytest
+
+from systems.peg_in_hole.lambda_mixer import LambdaMixer
+
+I, II, III = 1, 2, 3
+A_N = np.array([0.002, -0.001, -0.004, 0.0, 0.0, 0.0])          # m, rad
+A_L = np.array([0.5, 0.2, -0.1, 0.3, 0.0, -0.2])                # normalised
+SCALE = np.array([0.01] * 3 + [np.pi / 50] * 3)
+
+
+def _eval(mixer, region, p_HP, a_n=A_N, a_l=A_L):
+    ctx = mixer.CreateDefaultContext()
+    for name, value in (("a_n", a_n), ("a_l", a_l), ("region", [region]), ("p_HP", p_HP)):
+        mixer.GetInputPort(name).FixValue(ctx, np.asarray(value, float))
+    return mixer.GetOutputPort("a_t").Eval(ctx), mixer.GetOutputPort("lambda").Eval(ctx)[0]
+
+
+def _expected(lam):
+    return lam * A_N + (1.0 - lam) * A_L * SCALE
+
+
+# p_HP with |p_HP| = 0.052 m: decayed would give 0.052 / 0.13 = 0.4 wherever it applied.
+P = [0.0, 0.048, 0.02]
+
+
+@pytest.mark.parametrize("mode, region, lam", [
+    ("constant", I, 0.3), ("constant", II, 0.3), ("constant", III, 0.3),
+    ("region", I, 0.9), ("region", II, 0.9), ("region", III, 0.3),
+    ("decayed", I, 0.9), ("decayed", II, 0.9),       # no decay outside region III
+    ("decayed", III, 0.4),
+])
+def test_lambda_and_the_mix_in_each_mode_and_region(mode, region, lam):
+    m = LambdaMixer(mode, 0.3, lambda_outside=0.9, decay_scale=0.13, lambda_min=0.05)
+    a_t, got = _eval(m, region, P)
+    assert got == pytest.approx(lam, abs=1e-12)
+    np.testing.assert_allclose(a_t, _expected(lam), atol=1e-15)
+
+
+@pytest.mark.parametrize("p_HP, lam", [
+    ([0.0, 0.0, 0.0], 0.2),               # at the hole: the floor, not 0
+    ([0.0, 0.0, 0.013], 0.2),             # 0.013 / 0.13 = 0.1 < lambda_min
+    ([0.003, 0.0, 0.026], np.hypot(0.003, 0.026) / 0.13),    # 0.2013: just above the floor
+    ([0.0, 0.0, 0.0455], 0.35),           # 0.0455 / 0.13
+    ([0.1, 0.1, 0.1], 1.0),               # far: 1 at most
+])
+def test_the_decay_is_floored_at_lambda_min_and_capped_at_one(p_HP, lam):
+    m = LambdaMixer("decayed", decay_scale=0.13, lambda_min=0.2)
+    a_t, got = _eval(m, III, p_HP)
+    assert got == pytest.approx(lam, abs=1e-12)
+    np.testing.assert_allclose(a_t, _expected(lam), atol=1e-15)
+
+
+@pytest.mark.parametrize("mode", ["constant", "region", "decayed"])
+@pytest.mark.parametrize("region", [I, II, III])
+def test_below_the_inserted_height_every_mode_gives_the_nominal_alone(mode, region):
+    m = LambdaMixer(mode, 0.3, lambda_outside=0.9, inserted_below=0.05)
+    a_t, lam = _eval(m, region, [0.001, 0.0, 0.0499])
+    assert lam == 1.0
+    np.testing.assert_allclose(a_t, A_N, atol=1e-15)
+    _, lam = _eval(m, region, [0.001, 0.0, 0.0501])
+    assert lam < 1.0
+
+
+def test_the_residual_is_clipped_to_one_before_it_is_scaled():
+    m = LambdaMixer("constant", 0.5)
+    a_t, _ = _eval(m, III, P, a_n=np.zeros(6), a_l=[3.0, -0.2, 0, 0, 0, 0])
+    np.testing.assert_allclose(a_t, [0.005, -0.001, 0, 0, 0, 0], atol=1e-15)
