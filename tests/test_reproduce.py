@@ -55,24 +55,110 @@ def test_task_overrides_the_classifier(tmp_path):
     assert plan["overridden"] and "pick_place_policy" in dot.read_text()
 
 
+def _shifted(demo, d):
+    """The demonstration with its object moved by ``d`` (m, table frame) throughout."""
+    import dataclasses
+    import numpy as np
+    from classification.schema import CHANNELS, OBJECT_POSITION_CHANNELS
+    values = demo.values.copy()
+    values[:, [CHANNELS.index(c) for c in OBJECT_POSITION_CHANNELS]] += d
+    return dataclasses.replace(demo, values=values)
+
+
+def test_the_demonstrated_hole_moves_the_block():
+    """The hole is where the demonstration's peg came to rest, mapped to the world: moving
+    the object by d in the table frame moves the hole and the block by R_WT d. With the
+    table turned 90 degrees about z, d = (40, -30, 0) mm is (30, 40, 0) mm in the world."""
+    import numpy as np
+    from classification.task_parameters import Calibration
+    from frontend import pipeline
+    from models.scenes.peg_hole import PegHoleScene
+    demo, _ = synthesize_with_truth("peg_in_hole", DEMO_SEED["peg_in_hole"], SynthesisConfig())
+    calibration = Calibration(xyz=[0.55, 0.05, 0.0], rpy=[0.0, 0.0, np.pi / 2]).validate()
+    d = np.array([0.04, -0.03, 0.0])
+    here = pipeline.task_parameters(demo, "peg_in_hole", calibration)
+    there = pipeline.task_parameters(_shifted(demo, d), "peg_in_hole", calibration)
+    np.testing.assert_allclose(there.hole.position - here.hole.position, [0.03, 0.04, 0.0], atol=1e-9)
+    blocks = []
+    for params in (here, there):
+        config, options = pipeline.prepare_task("peg_in_hole", params)
+        np.testing.assert_allclose(config.scene.block_xy, params.hole.position[:2], atol=1e-12)
+        assert options["hole_error"] == (0.0, 0.0, 0.0)     # a recording: the estimate is the truth
+        blocks.append(np.array(config.scene.block_xy))
+    np.testing.assert_allclose(blocks[1] - blocks[0], [0.03, 0.04], atol=1e-9)
+    assert np.linalg.norm(blocks[0] - PegHoleScene().block_xy) > 0.01      # not the default block
+
+
 def test_a_demonstration_is_performed_with_its_parameters(tmp_path):
-    path = _demo(tmp_path, "peg_in_hole", DEMO_SEED["peg_in_hole"])
+    """The whole app on a demonstration whose object was moved by d: it succeeds, at the
+    hole moved by d (the default calibration is a translation)."""
+    import numpy as np
+    from frontend import pipeline
+    demo, _ = synthesize_with_truth("peg_in_hole", DEMO_SEED["peg_in_hole"], SynthesisConfig())
+    base = pipeline.task_parameters(demo, "peg_in_hole", reproduce.load_calibration(None))
+    moved = write_csv(_shifted(demo, [0.03, -0.02, 0.0]), tmp_path / "moved.csv")
     out = tmp_path / "run.json"
-    assert reproduce.main([str(path), "--no-meshcat", "--json", str(out)]) == 0
+    assert reproduce.main([str(moved), "--task", "peg_in_hole", "--no-meshcat", "--json", str(out)]) == 0
     run = json.loads(out.read_text())
     assert run["success"] and run["episode"]["success"]
-    # The hole the policy aimed at is the demonstration's, mapped to the world.
-    hole = run["parameters"]["hole"]["position"]
-    assert hole[0] == pytest.approx(reproduce.DEFAULT_CALIBRATION["xyz"][0], abs=0.16)
+    np.testing.assert_allclose(np.array(run["parameters"]["hole"]["position"]) - base.hole.position,
+                               [0.03, -0.02, 0.0], atol=1e-6)
 
 
-def test_a_low_confidence_demonstration_exits_3_and_writes_nothing(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def classifier():
+    from frontend import pipeline
+    return pipeline.load_classifier()
+
+
+def _plan(classifier, path, *flags):
+    """reproduce's pipeline on ``path`` with ``flags``, planning only, with one loaded model."""
+    args = reproduce.build_parser().parse_args([str(path), "--plan-only", *flags])
+    return reproduce.reproduce(args, classifier=classifier)
+
+
+def _top(classifier, path):
+    from frontend import pipeline
+    return pipeline.classify(classifier, pipeline.read_demonstration(path)).top_two()[0][1]
+
+
+def test_the_confidence_threshold_at_its_boundary(tmp_path, classifier, capsys):
+    """Acted on at a threshold equal to the top probability, refused (the top two named) at
+    the next float above it; --task overrides any threshold."""
+    import numpy as np
+    from frontend.pipeline import LowConfidence
+    path = _demo(tmp_path, "peg_in_hole", DEMO_SEED["peg_in_hole"])
+    p = _top(classifier, path)
+    assert 0.0 < p < 1.0
+    assert _plan(classifier, path, "--min-confidence", repr(p))["task"] == "peg_in_hole"
+    with pytest.raises(LowConfidence, match=r"not confident enough to act: peg_in_hole .*--task"):
+        _plan(classifier, path, "--min-confidence", repr(float(np.nextafter(p, 1.0))))
+    plan = _plan(classifier, path, "--min-confidence", "1", "--task", "screw")
+    assert plan["task"] == "screw" and plan["overridden"] and plan["label"] == "peg_in_hole"
+
+
+def test_check_confidence_compares_the_top_probability_only():
+    from frontend.pipeline import Classification, LowConfidence, check_confidence
+    r = Classification("screw", {"screw": 0.6, "peg_in_hole": 0.3, "pick_and_place": 0.1})
+    check_confidence(r, 0.6)                                # at the threshold: acted on
+    check_confidence(r, 0.0)
+    with pytest.raises(LowConfidence, match=r"screw 0\.60, peg_in_hole 0\.30 \(below --min-confidence 0\.61\)"):
+        check_confidence(r, 0.61)
+
+
+def test_an_unsure_demonstration_is_refused_at_the_default_threshold(tmp_path, classifier, capsys):
+    """The default threshold applies without the flag: a demonstration whose top
+    probability is below it (measured here, not assumed) exits 3 and writes nothing;
+    --task overrides it."""
+    from classification.calibration import DEFAULT_MIN_CONFIDENCE
     path = _demo(tmp_path, *UNSURE)
+    assert _top(classifier, path) < DEFAULT_MIN_CONFIDENCE
     out = tmp_path / "never.json"
     assert reproduce.main([str(path), "--no-meshcat", "--json", str(out)]) == 3
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "pick_and_place" in err and "peg_in_hole" in err and "--task" in err
     assert not out.exists()
+    assert _plan(classifier, path, "--task", "peg_in_hole")["overridden"]
 
 
 def test_a_corrupt_file_exits_2(tmp_path, capsys):
