@@ -152,9 +152,34 @@ def test_free_peg_dropped_off_centre_rests_on_the_top_surface(wall_contact, top_
     np.testing.assert_allclose(X_HP.translation()[:2], [0.05, 0.05], atol=3e-3)
 
 
-def test_a_peg_pressed_against_the_wall_stops_at_the_clearance():
-    """Dropped 4 mm off-centre and tilted, the peg slides to the bottom and
-    rests against the wall: its axis stays within the effective clearance."""
-    c, X_HP = _drop((0.004, 0.0), seconds=1.0)
-    rho = np.hypot(*X_HP.translation()[:2])
-    assert rho <= c.radial_clearance + 1e-4
+def test_a_wall_stops_a_tilted_peg_thrown_at_it():
+    """A peg 40 mm down the hole, tilted 1.5 degrees, thrown sideways at 0.3 m/s: with no
+    wall it would be 0.15 m away after 0.5 s (the block's frame, 7 mm from it, would stop
+    it first); the wall stops it at the clearance (its bottom centre never beyond radial
+    clearance + 0.5 mm of penetration from the axis), and it rests down the
+    hole and against a wall (it rebounds from the first: which wall it rests on is not
+    pinned, that it rests on one is)."""
+    from pydrake.math import RollPitchYaw
+    from pydrake.multibody.math import SpatialVelocity
+    c = peg_hole_preset("thesis")
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=0.001, discrete_contact_approximation="lagged",
+        contact_model="hydroelastic_with_fallback"), builder)
+    peg = AddPegHoleScene(plant, c).object_body
+    plant.Finalize()
+    sim = Simulator(builder.Build())
+    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    x, y = c.block_xy
+    R = RollPitchYaw(0.0, np.radians(1.5), 0.0).ToRotationMatrix()
+    p_bottom = np.array([x, y, c.block_height - 0.04])
+    plant.SetFreeBodyPose(pc, peg, RigidTransform(R, p_bottom + R @ [0, 0, c.peg_length / 2]))
+    plant.SetFreeBodySpatialVelocity(peg, SpatialVelocity(np.zeros(3), [0.3, 0.0, 0.0]), pc)
+    X_HW = X_WH(c).inverse()
+    rho = []
+    for k in range(1, 101):                  # every 5 ms: the peg never passes the wall
+        sim.AdvanceTo(0.005 * k)
+        p_HP = (X_HW @ plant.GetFrameByName("P").CalcPoseInWorld(pc)).translation()
+        rho.append(np.hypot(*p_HP[:2]))
+    assert max(rho) <= c.radial_clearance + 5e-4, max(rho)
+    assert rho[-1] > c.radial_clearance / 2 and p_HP[2] < c.hole_depth - 0.02, p_HP
