@@ -4,7 +4,6 @@ import json
 import math
 import os
 import stat
-import time
 from pathlib import Path
 
 import numpy as np
@@ -139,12 +138,23 @@ def test_results_writer_writes_what_finished_on_ctrl_c(tmp_path):
     assert json.loads(path.read_text())["interrupted"] is False
 
 
-def test_unresolvable_host_fails_fast():
-    t = time.perf_counter()
-    with pytest.raises(common.UsageError, match="--host no.such.host.invalid"):
+def test_unresolvable_host_is_refused_naming_the_flag():
+    # .invalid never resolves (RFC 6761); how fast the machine's resolver says so is not
+    # a unit test's business: the timeout is pinned below with a lookup that never returns.
+    with pytest.raises(common.UsageError, match="--host no.such.host.invalid: "):
         common.resolve_host("no.such.host.invalid")
-    assert time.perf_counter() - t < 5.0
     assert common.resolve_host("localhost") == "localhost"
+
+
+def test_a_lookup_that_hangs_is_cut_at_the_timeout(monkeypatch):
+    import threading
+    release = threading.Event()
+    monkeypatch.setattr(common.socket, "getaddrinfo", lambda *a, **kw: release.wait(30))
+    try:
+        with pytest.raises(common.UsageError, match=r"--host slow.example: name lookup took more than 0.2 s"):
+            common.resolve_host("slow.example", timeout_s=0.2)
+    finally:
+        release.set()
 
 
 def test_bench_dtw_interrupted_writes_rows_done(tmp_path, monkeypatch, capsys):

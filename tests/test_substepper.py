@@ -43,7 +43,7 @@ def test_a_25_mm_request_is_clipped_to_10_mm():
 def test_rotation_is_slerped():
     yaw = MAX_ROTATION
     sys, sp, _ = _run([0, 0, 0, 0, 0, yaw], 60, settle_ticks=0, substeps_per_mm=10)
-    n = sys.num_substeps([0, 0, 0, 0, 0, yaw])
+    n = 36           # pi/50 rad = 3.6 degrees, one degree counting as 1 mm, 10 per mm
     angles = [RollPitchYaw(X.rotation()).yaw_angle() for X in sp[:n]]
     np.testing.assert_allclose(angles, yaw * np.arange(1, n + 1) / n, atol=1e-12)
 
