@@ -24,24 +24,33 @@ def _config():
 @pytest.fixture(scope="module")
 def runs():
     episode = TaskEpisode("screw", _config())
-    q7 = []
-    first = run_episode(episode, None, 3, on_step=lambda e, o, a, i: q7.append(
-        e.port("panda_state")[6]))
+    q7, gaps = [], []
+
+    def on_step(e, o, a, i):
+        q7.append(e.port("panda_state")[6])
+        # At the end of each step: how far the goal is ahead of the measured hand pose.
+        sub, ctrl = e.task.stack.substepper, e.task.stack.controller
+        X_goal = sub.GetOutputPort("X_WP_goal").Eval(sub.GetMyContextFromRoot(e.context))
+        X = ctrl.GetOutputPort("X_WC").Eval(ctrl.GetMyContextFromRoot(e.context))
+        gaps.append((X_goal.rotation().multiply(X.rotation().inverse()).ToAngleAxis().angle(),
+                     np.linalg.norm(X_goal.translation() - X.translation())))
+    first = run_episode(episode, None, 3, on_step=on_step)
     second = run_episode(episode, None, 3)
-    return first, second, np.array(q7)
+    return first, second, np.array(q7), np.array(gaps)
 
 
 def test_a_seeded_episode_seats_the_nut(runs):
-    r, _, _ = runs
+    r = runs[0]
     assert r["success"] and abs(r["final_angle_rad"]) < 0.02
     assert r["turns"] == pytest.approx(r["start_turns_above_seat"], abs=0.01)
-    # The nut advanced by the pitch per turn (the ScrewJoint's relation).
-    assert r["thread_relation_error_m"] < 1e-4
-    assert r["advance_m"] == pytest.approx(0.0025 * r["turns"], abs=1e-4)
+    # Seated: the nut's bottom face rests on the washer's top face (the scene's geometry;
+    # the pitch x turns relation itself is the ScrewJoint's, not checked here).
+    seat = NutBoltScene(thread_turns=1.0).washer_thickness
+    assert r["start_height_m"] - r["advance_m"] == pytest.approx(seat, abs=1e-4)
 
 
 def test_joint7_stays_within_its_limits(runs):
-    _, _, q7 = runs
+    q7 = runs[2]
     assert np.all(np.abs(q7) < Q7_LIMIT - 0.05), (q7.min(), q7.max())
 
 
@@ -59,10 +68,17 @@ def test_a_weld_to_the_jointed_nut_is_refused():
         bad.validate()
 
 
-def test_each_step_starts_from_the_measured_pose():
+def test_each_step_starts_from_the_measured_pose(runs):
     # The policy's actions are displacements from the measured pose: a step
     # continued from the last goal would add the hand's lag to it while the nut
-    # resists (docs/screw.md: the yaw goal ran 1.5 rad ahead at the seat).
+    # resists (docs/screw.md: the yaw goal ran 1.5 rad ahead at the seat). So at the
+    # end of every step the goal is at most one clipped step ahead of the hand
+    # (0.02 rad, 1 mm of drift during the step allowed), also at the seat.
     from diagrams.tasks import load_task_config
+    s = _config().scenario.substepper
+    gaps = runs[3]
+    assert len(gaps) == runs[0]["steps"]
+    assert gaps[:, 0].max() <= s.max_rotation + 0.02, gaps[:, 0].max()
+    assert gaps[:, 1].max() <= s.max_translation + 0.001, gaps[:, 1].max()
     assert ScrewConfig().scenario.substepper.continue_threshold == 0.0
     assert load_task_config("screw").scenario.substepper.continue_threshold == 0.0
