@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXTRAS_STAMP := $(VENV)/.installed-extras
 
-.PHONY: setup demo test clean
+.PHONY: setup demo test mutation clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,5 +29,19 @@ demo: $(STAMP)
 test: $(EXTRAS_STAMP)
 	$(BIN)/python -m pytest -q
 
+# Mutation testing over the core modules ([tool.mutmut] in pyproject.toml, docs/testing.md):
+# tens of minutes on 2 cores, so not part of `make test` or CI. Survivors are listed at the
+# end; the score is in mutants/mutmut-cicd-stats.json. MUTATION_JOBS=1 on a shared machine.
+MUTATION_JOBS ?= 2
+DEV_STAMP := $(VENV)/.installed-dev
+$(DEV_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/pip install --quiet -e '.[test,dev]'
+	touch $(DEV_STAMP)
+
+mutation: $(DEV_STAMP)
+	nice -n 15 $(BIN)/mutmut run --max-children $(MUTATION_JOBS)
+	$(BIN)/mutmut export-cicd-stats
+	$(BIN)/mutmut results
+
 clean:
-	rm -rf $(VENV) .cache
+	rm -rf $(VENV) .cache mutants

@@ -71,3 +71,43 @@ def test_the_residual_is_clipped_to_one_before_it_is_scaled():
     m = LambdaMixer("constant", 0.5)
     a_t, _ = _eval(m, III, P, a_n=np.zeros(6), a_l=[3.0, -0.2, 0, 0, 0, 0])
     np.testing.assert_allclose(a_t, [0.005, -0.001, 0, 0, 0, 0], atol=1e-15)
+
+
+def test_the_defaults_are_the_thesis_mixer():
+    """region mode, lambda 0.5 in III, 0.99 outside, decay over 0.13 m, floor 0.01, no
+    inserted height (docs/peg_in_hole.md)."""
+    m = LambdaMixer()
+    assert _eval(m, III, P)[1] == 0.5 and _eval(m, II, P)[1] == 0.99
+    assert _eval(m, III, [0, 0, -0.5])[1] == 0.5          # no inserted height by default
+    d = LambdaMixer("decayed")
+    assert _eval(d, III, [0, 0, 0.0455])[1] == pytest.approx(0.35)
+    assert _eval(d, III, [0, 0, 0.0])[1] == 0.01
+
+
+def test_a_residual_below_minus_one_is_clipped_too():
+    a_t, _ = _eval(LambdaMixer("constant", 0.5), III, P, a_n=np.zeros(6), a_l=[-3.0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(a_t, [-0.005, 0, 0, 0, 0, 0], atol=1e-15)
+
+
+def test_integer_actions_are_mixed_as_floats():
+    m = LambdaMixer("constant", 0.5)
+    np.testing.assert_allclose(m.mix([0, 0, 0, 0, 0, 0], [1, 0, 0, 0, 0, 0], III, P), [0.005, 0, 0, 0, 0, 0])
+    assert m.mix([0] * 6, [1, 0, 0, 0, 0, 0], III, P).dtype == np.float64
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(mode="random"), r"mode = 'random': choose one of \('constant', 'region', 'decayed'\)"),
+    (dict(lam=1.5), r"^lam = 1.5: must be in \[0, 1\]$"),
+    (dict(lam=-0.1), r"^lam = -0.1: must be in \[0, 1\]$"),
+    (dict(lambda_outside=1.01), r"^lambda_outside = 1.01: must be in \[0, 1\]$"),
+    (dict(lambda_min=-0.01), r"^lambda_min = -0.01: must be in \[0, 1\]$"),
+    (dict(decay_scale=0.0), r"^decay_scale must be positive \(m\)$"),
+])
+def test_bad_settings_are_refused_naming_them(kw, match):
+    with pytest.raises(ValueError, match=match):
+        LambdaMixer(**kw)
+
+
+@pytest.mark.parametrize("value", [0.0, 1.0])
+def test_the_bounds_of_lambda_are_accepted(value):
+    LambdaMixer(lam=value, lambda_outside=value, lambda_min=value)

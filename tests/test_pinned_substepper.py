@@ -63,3 +63,69 @@ def test_the_number_of_substeps_is_the_clipped_distance_times_the_rate(x_mm, sub
     first: 3 mm -> 30, 0.25 mm -> 2.5 -> 3, 25 mm -> 10 mm -> 100 (by hand)."""
     sys = TrajectorySubstepper(substeps_per_mm=10.0, min_substeps=1)
     assert sys.num_substeps([x_mm / 1000.0, 0, 0, 0, 0, 0]) == substeps
+
+
+def test_the_defaults():
+    """10 sub-steps per mm, 1 tick each, 30 settle ticks, at least 1 sub-step, never
+    continued (continue_threshold 0), the 10 mm / pi/50 clip."""
+    sys = TrajectorySubstepper()
+    assert sys.step_ticks([0.001, 0, 0, 0, 0, 0]) == 10 + 30
+    assert sys.step_ticks([0.0, 0, 0, 0, 0, 0]) == 1 + 30
+    assert sys.num_substeps([0.02, 0, 0, 0, 0, 0]) == 100
+    goals = _goals(lambda goal: goal, 3)          # tracked exactly, yet restarted from it
+    np.testing.assert_allclose(goals, [0.001, 0.002, 0.003], atol=1e-12)
+
+
+def test_translation_and_rotation_count_separately():
+    """max(mm, degrees) x 10: 1 mm with 3 degrees of roll is 30 sub-steps, not
+    |(1 mm, 3 deg)|; 2 mm with 1 degree of yaw is 20."""
+    sys = TrajectorySubstepper()
+    assert sys.num_substeps([0.001, 0, 0, np.radians(3.0), 0, 0]) == 30
+    assert sys.num_substeps([0.002, 0, 0, 0, 0, np.radians(1.0)]) == 20
+    assert sys.num_substeps([0, 0, 0, 0.1, 0, 0]) == 36       # clipped to pi/50 = 3.6 deg
+
+
+@pytest.mark.parametrize("kw", [dict(substeps_per_mm=0.0), dict(ticks_per_substep=0),
+                                dict(settle_ticks=-1), dict(min_substeps=0)])
+def test_bad_settings_are_refused(kw):
+    with pytest.raises(ValueError, match=r"^substeps_per_mm > 0, ticks_per_substep >= 1, settle_ticks >= 0, "
+                                         r"min_substeps >= 1$"):
+        TrajectorySubstepper(**kw)
+
+
+def test_a_fraction_of_a_substep_per_mm_is_accepted():
+    assert TrajectorySubstepper(substeps_per_mm=0.5).num_substeps([0.004, 0, 0, 0, 0, 0]) == 2
+
+
+def test_a_held_pose_holds_until_the_first_action():
+    """Before any action the output is the held pose; step_count 0, step done."""
+    from pydrake.math import RollPitchYaw
+    X = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.5, -0.1, 0.2])
+    sys = TrajectorySubstepper(X_WP_initial=X)
+    ctx = sys.CreateDefaultContext()
+    for name in ("X_WP_desired", "X_WP_goal"):
+        np.testing.assert_allclose(sys.GetOutputPort(name).Eval(ctx).GetAsMatrix4(), X.GetAsMatrix4(), atol=1e-12)
+    assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 0 and sys.GetOutputPort("step_done").Eval(ctx)[0] == 1
+
+
+@pytest.mark.parametrize("yaw0, yaw1", [(0.0, 0.06), (3.1, -3.1), (1.0, 1.0 + 1e-9)])
+def test_the_setpoints_slerp_along_the_shortest_path(yaw0, yaw1):
+    """Yaw from yaw0 to yaw1 in n sub-steps: sub-step i at yaw0 + (i / n) * the shortest
+    difference (across +-pi for 3.1 -> -3.1: +0.083 rad, not -6.2), by hand."""
+    from pydrake.math import RollPitchYaw, RotationMatrix
+    sys = TrajectorySubstepper(settle_ticks=0, max_rotation=1.0, substeps_per_mm=1.0)
+    ctx = sys.CreateDefaultContext()
+    X0 = RigidTransform(RotationMatrix.MakeZRotation(yaw0), X0_P)
+    sys.Hold(ctx, X0)
+    delta = np.angle(np.exp(1j * (yaw1 - yaw0)))
+    sys.GetInputPort("action").FixValue(ctx, [0, 0, 0, 0, 0, delta])
+    sys.GetInputPort("X_WP").FixValue(ctx, X0)
+    n = sys.num_substeps([0, 0, 0, 0, 0, delta])
+    sim = Simulator(sys, ctx)
+    for i in range(1, n + 1):
+        sim.AdvanceTo((i - 0.5) * 1e-3)
+        yaw = RollPitchYaw(sys.GetOutputPort("X_WP_desired").Eval(ctx).rotation()).yaw_angle()
+        assert np.angle(np.exp(1j * (yaw - yaw0 - delta * i / n))) == pytest.approx(0.0, abs=1e-9)
+
+
+X0_P = [0.4, 0.0, 0.3]
