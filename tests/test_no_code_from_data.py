@@ -103,6 +103,13 @@ def test_a_checkpoint_that_does_not_fit_the_run_is_refused(run_folder, tmp_path,
     text = (run / "config.yaml").read_text()
     assert "  hidden: [40]\n" in text
     (run / "config.yaml").write_text(text.replace("  hidden: [40]\n", "  hidden: [41]\n"))
+    code, err = _resume(run, capsys)      # config.yaml edited: the checkpoint's record disagrees
+    assert code == 2 and "trained with td3.hidden = [40]" in err[0]
+    import json
+    # A crafted folder edits the checkpoint's record too: the networks' shapes still refuse it.
+    state = json.loads((run / "checkpoints" / "state.json").read_text())
+    state["run"]["config"] = state["run"]["config"].replace("  hidden: [40]\n", "  hidden: [41]\n")
+    (run / "checkpoints" / "state.json").write_text(json.dumps(state))
     code, err = _resume(run, capsys)
     assert code == 2 and "policy.pt" in err[0] and "does not fit" in err[0]
 
