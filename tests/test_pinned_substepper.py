@@ -23,6 +23,7 @@ def _goals(measured, steps, **kw):
     sim = Simulator(sys, ctx)
     goals, count, tick = [], 0, 0
     while len(goals) < steps:
+        assert count == len(goals)                     # one count per learning step
         goal = sys.GetOutputPort("X_WP_goal").Eval(ctx).translation()
         sys.GetInputPort("X_WP").FixValue(ctx, RigidTransform(X0 + [measured(goal[0] - X0[0]), 0, 0]))
         tick += 1
@@ -72,8 +73,57 @@ def test_the_defaults():
     assert sys.step_ticks([0.001, 0, 0, 0, 0, 0]) == 10 + 30
     assert sys.step_ticks([0.0, 0, 0, 0, 0, 0]) == 1 + 30
     assert sys.num_substeps([0.02, 0, 0, 0, 0, 0]) == 100
-    goals = _goals(lambda goal: goal, 3)          # tracked exactly, yet restarted from it
-    np.testing.assert_allclose(goals, [0.001, 0.002, 0.003], atol=1e-12)
+    goals = _goals(lambda goal: max(0.0, goal - 0.0004), 3)     # never continued: the lag adds
+    np.testing.assert_allclose(goals, [0.001, 0.0016, 0.0022], atol=1e-12)
+
+
+def test_the_first_step_starts_from_the_measured_pose_not_the_held_one():
+    """Held at x0, measured 0.5 mm short of it, threshold 1 mm: the first step is not a
+    continuation (there is no previous goal), so its goal is 1 mm from the measured pose."""
+    goals = _goals(lambda goal: goal - 0.0005 if goal == 0.0 else goal, 1, continue_threshold=0.001)
+    np.testing.assert_allclose(goals, [0.0005], atol=1e-12)
+
+
+def test_hold_resets_the_count_and_the_plan():
+    sys = TrajectorySubstepper(settle_ticks=0)
+    ctx = sys.CreateDefaultContext()
+    sys.Hold(ctx, RigidTransform(X0))
+    sys.GetInputPort("action").FixValue(ctx, [STEP, 0, 0, 0, 0, 0])
+    sys.GetInputPort("X_WP").FixValue(ctx, RigidTransform(X0))
+    sim = Simulator(sys, ctx)
+    sim.AdvanceTo(0.0305)           # steps start at 0, 11 and 22 ms (10 sub-steps, then the check)
+    assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 3
+    sys.Hold(ctx, RigidTransform(X0 + [0.01, 0, 0]))
+    assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 0
+    assert sys.GetOutputPort("step_done").Eval(ctx)[0] == 1
+    np.testing.assert_allclose(sys.GetOutputPort("X_WP_goal").Eval(ctx).translation(), X0 + [0.01, 0, 0])
+
+
+def test_the_plan_gives_the_setpoint_the_port_gives():
+    """Plan.setpoint (for callers holding a plan) and the X_WP_desired port agree at every
+    tick of a step that translates and rotates."""
+    from pydrake.math import RollPitchYaw
+    sys = TrajectorySubstepper(settle_ticks=3)
+    ctx = sys.CreateDefaultContext()
+    X = RigidTransform(RollPitchYaw(0.1, 0.2, -0.3), X0)
+    sys.Hold(ctx, X)
+    sys.GetInputPort("action").FixValue(ctx, [0.002, -0.001, 0.001, 0.01, 0.0, -0.02])
+    sys.GetInputPort("X_WP").FixValue(ctx, X)
+    sim = Simulator(sys, ctx)
+    for k in range(30):
+        sim.AdvanceTo((k + 0.5) * 1e-3)
+        plan = sys.plan(ctx)
+        np.testing.assert_allclose(plan.setpoint().GetAsMatrix4(),
+                                   sys.GetOutputPort("X_WP_desired").Eval(ctx).GetAsMatrix4(), atol=1e-12)
+        np.testing.assert_allclose(plan.X_start.translation(), X0, atol=1e-12)
+
+
+def test_clip_action_takes_integers_and_clips_both_parts_separately():
+    from systems.control.trajectory_substepper import clip_action
+    a = clip_action([0, 0, 0, 1, 0, 0])
+    assert a.dtype == np.float64 and a[3] == pytest.approx(np.pi / 50)
+    a = clip_action([0.025, 0, 0, 1.0, 0, 0])
+    np.testing.assert_allclose(a, [0.01, 0, 0, np.pi / 50, 0, 0], atol=1e-15)
 
 
 def test_translation_and_rotation_count_separately():
@@ -120,7 +170,7 @@ def test_the_setpoints_slerp_along_the_shortest_path(yaw0, yaw1):
     delta = np.angle(np.exp(1j * (yaw1 - yaw0)))
     sys.GetInputPort("action").FixValue(ctx, [0, 0, 0, 0, 0, delta])
     sys.GetInputPort("X_WP").FixValue(ctx, X0)
-    n = sys.num_substeps([0, 0, 0, 0, 0, delta])
+    n = int(np.ceil(np.degrees(abs(delta))))      # 1 sub-step per degree here, by hand
     sim = Simulator(sys, ctx)
     for i in range(1, n + 1):
         sim.AdvanceTo((i - 0.5) * 1e-3)
