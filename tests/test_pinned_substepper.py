@@ -179,3 +179,21 @@ def test_the_setpoints_slerp_along_the_shortest_path(yaw0, yaw1):
 
 
 X0_P = [0.4, 0.0, 0.3]
+
+
+def test_a_translation_keeps_the_orientation_exactly():
+    """Equal start and goal orientations (a pure translation): every setpoint keeps it,
+    finite (the near-parallel shortcut of the slerp, no 0 / 0)."""
+    from pydrake.math import RollPitchYaw
+    for R in (RollPitchYaw(0, 0, 0), RollPitchYaw(0.3, -0.2, 0.1)):
+        X = RigidTransform(R, X0)
+        sys = TrajectorySubstepper(settle_ticks=0)
+        ctx = sys.CreateDefaultContext()
+        sys.Hold(ctx, X)
+        sys.GetInputPort("action").FixValue(ctx, [0.002, 0, 0, 0, 0, 0])
+        sys.GetInputPort("X_WP").FixValue(ctx, X)
+        sim = Simulator(sys, ctx)
+        for k in range(20):
+            sim.AdvanceTo((k + 0.5) * 1e-3)
+            np.testing.assert_allclose(sys.GetOutputPort("X_WP_desired").Eval(ctx).rotation().matrix(),
+                                       X.rotation().matrix(), atol=1e-12)
