@@ -12,14 +12,14 @@ import pytest
 from training.config import above_hole_start, dump_train_config, load_train_config, replace
 from training.resumable_env import ResumableReset, ResumeRecordError, check_record
 
-N = 24          # steps of the whole run; episodes of 6 steps end at 12 (the split) and 24
+N = 12          # steps of the whole run; episodes of 3 steps end at 6 (the split) and 12
 
 
 def _config(**changes):
     c = replace(load_train_config(data="seed: 5\n"), **{
-        "td3.total_steps": N, "td3.n_envs": 1, "td3.learning_starts": 6,
-        "td3.checkpoint_every": 4, "td3.buffer_size": 100, "td3.batch_size": 4,
-        "td3.hidden": [8], "td3.critic_hidden": [8], "task.horizon": 6})
+        "td3.total_steps": N, "td3.n_envs": 1, "td3.learning_starts": 3,
+        "td3.checkpoint_every": 2, "td3.buffer_size": 100, "td3.batch_size": 4,
+        "td3.hidden": [8], "td3.critic_hidden": [8], "task.horizon": 3})
     c.task = above_hole_start(c.task)
     return replace(c, **changes)
 
@@ -72,15 +72,15 @@ def test_a_checkpoint_trained_under_another_seed_is_refused_naming_the_field(run
     (split / "config.yaml").write_text(text.replace("seed: 5\n", "seed: 6\n", 1))   # edited by hand
     before = (split / "checkpoints" / "state.json").read_bytes()
     with pytest.raises(RunFolderError, match=r"trained with seed = 5, .*config.yaml says 6"):
-        train(replace(read_run_config(split), **{"td3.total_steps": N + 6}), split, progress=False)
-    assert train_residual.main(["--out", str(split), "--resume", "--steps", str(N + 6)]) == 2
+        train(replace(read_run_config(split), **{"td3.total_steps": N + 3}), split, progress=False)
+    assert train_residual.main(["--out", str(split), "--resume", "--steps", str(N + 3)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "seed = 5" in err[0]
     # A field deeper in the task config is named by its dotted path.
     (split / "config.yaml").write_text(text.replace("friction: 0.3", "friction: 0.4"))
     assert "friction: 0.3" in text
     with pytest.raises(RunFolderError, match=r"task\.scenario\.scene\.friction = 0\.3"):
-        train(replace(read_run_config(split), **{"td3.total_steps": N + 6}), split, progress=False)
+        train(replace(read_run_config(split), **{"td3.total_steps": N + 3}), split, progress=False)
     assert (split / "checkpoints" / "state.json").read_bytes() == before       # nothing written
     (split / "config.yaml").write_text(text)
 
