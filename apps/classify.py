@@ -173,7 +173,7 @@ def cmd_predict(args):
     prepare_output(args.json, "--json", suffixes=(".json",))
     demos = [read_csv(p, max_gap=args.max_gap) for p in args.demo]  # validate all before any work
     if args.model:
-        input_file(args.model, "--model")
+        input_file(args.model, "--model", kind="model")
         meta, _ = read_meta(args.model)  # refuses foreign files before re-fitting
         if meta["channels"] != list(CHANNELS):
             raise BadInput(f"--model {args.model}: trained on {len(meta['channels'])} channels "

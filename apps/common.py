@@ -71,7 +71,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from d2a_io import dumps_json, write_bytes, write_text
+from d2a_io import InputFileError, check_input_file, dumps_json, write_bytes, write_text
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -200,17 +200,21 @@ def checked(flag: str, fn, *args, **kwargs):
         raise UsageError(f"{flag}: {_one_line(e)}") from None
 
 
-def input_file(path, flag: str, suffixes=None) -> Path:
-    """An existing, readable file; UsageError naming ``flag`` otherwise."""
+def input_file(path, flag: str, suffixes=None, kind: str | None = None) -> Path:
+    """An existing, readable regular file within the size limit of its ``kind``
+    (``d2a_io.inputs.MAX_BYTES``; default: ``"yaml"`` for YAML suffixes, else ``"data"``);
+    a FIFO or a device is refused at once. UsageError naming ``flag`` otherwise."""
     p = Path(path)
-    if not p.exists():
-        raise UsageError(f"{flag} {path}: no such file")
-    if p.is_dir():
-        raise UsageError(f"{flag} {path}: is a folder, expected a file")
+    if kind is None:
+        kind = "yaml" if suffixes and set(suffixes) <= {".yaml", ".yml"} else "data"
+    if p.exists() and not p.is_dir() and suffixes and p.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {path}: expected a {'/'.join(suffixes)} file")
+    try:
+        check_input_file(p, kind, flag)
+    except InputFileError as e:
+        raise UsageError(str(e)) from None
     if suffixes and p.suffix.lower() not in suffixes:
         raise UsageError(f"{flag} {path}: expected a {'/'.join(suffixes)} file")
-    if not os.access(p, os.R_OK):
-        raise UsageError(f"{flag} {path}: not readable")
     return p
 
 

@@ -326,7 +326,7 @@ def main_impl(argv=None):
         return fig63(args)
     if args.which == "sweep":
         return sweep(args)
-    input_file(args.policy, "--policy", suffixes=(".pt",))
+    input_file(args.policy, "--policy", suffixes=(".pt",), kind="model")
     prepare_output(args.out, "--out", kind="dir")
     return fig64(args)
 

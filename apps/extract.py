@@ -75,20 +75,20 @@ def check_video_inputs(args, video, calibration_flag: str = "--calibration", vid
     from frontend.video.calibration import EXAMPLE_CALIBRATION, load_video_calibration
     if not args.object_track:
         raise UsageError(f"--object-track: the object's motion-capture track is needed with {video_flag}")
-    input_file(video, video_flag)
+    input_file(video, video_flag, kind="video")
     path = args.camera_calibration or EXAMPLE_CALIBRATION
     input_file(path, calibration_flag, suffixes=(".yaml", ".yml"))
     try:
         calibration = load_video_calibration(path)
     except ValueError as e:
         raise UsageError(f"{calibration_flag} {e}" if str(path) in str(e) else f"{calibration_flag} {path}: {e}") from None
-    input_file(args.object_track, "--object-track", suffixes=(".csv",))
+    input_file(args.object_track, "--object-track", suffixes=(".csv",), kind="track")
     try:
         track = read_object_track(args.object_track)
     except DemonstrationError as e:
         raise UsageError(f"--object-track {e}") from None
     if args.timestamps:
-        input_file(args.timestamps, "--timestamps")
+        input_file(args.timestamps, "--timestamps", kind="track")
     if args.depth is not None:
         d = Path(args.depth)
         if not d.is_dir():

@@ -119,7 +119,7 @@ def check_inputs(args):
                                  ("--graphviz", args.graphviz, (".dot",))):
         prepare_output(path, flag, suffixes=suffixes)
     if args.model:
-        input_file(args.model, "--model")
+        input_file(args.model, "--model", kind="model")
     calibration = load_calibration(args.calibration)
     if video is None:
         return pipeline.read_demonstration(args.demo, max_gap=getattr(args, "max_gap", None)), calibration, None

@@ -64,7 +64,7 @@ def load_config(args):
     from training.config import STARTS, TrainConfig, check_config, load_train_config, replace
     where = f"--config {args.config}" if args.config else "config"
     if args.config:   # the file's own values are checked, also those --test or flags override
-        input_file(args.config, "--config")
+        input_file(args.config, "--config", kind="yaml")
         try:
             c = load_train_config(args.config)
         except UnicodeDecodeError:

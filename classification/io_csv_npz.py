@@ -18,11 +18,17 @@ import numpy as np
 
 from d2a_io import atomic_folder, save_npz, write_text
 
+from d2a_io.inputs import InputFileError, check_npz, read_input_text
+from models import limits
+
 from .schema import (CHANNELS, DEFAULT_MAX_GAP, NPZ_FORMAT, NPZ_VERSION, TIME_COLUMN, Dataset, Demonstration,
                      DemonstrationError)
 from .validation import validate
 
 def parse_csv_text(text: str, *, file=None, label=None, max_gap=DEFAULT_MAX_GAP) -> Demonstration:
+    if text.count("\n") > limits.MAX_SAMPLES + 2:      # counted before a row is parsed
+        raise DemonstrationError(f"more than {limits.MAX_SAMPLES} samples (an hour at 120 Hz), the "
+                                 "most a demonstration may have", file=file)
     rows = []
     reader = csv.reader(io.StringIO(text, newline=""))
     try:
@@ -74,9 +80,9 @@ def read_text_file(path) -> str:
     cannot be read or is not text."""
     path = Path(path)
     try:
-        return path.read_text()
-    except UnicodeDecodeError:
-        raise DemonstrationError("not a text file", file=path) from None
+        return read_input_text(path, "demonstration")
+    except InputFileError as e:
+        raise DemonstrationError(e.reason, file=path) from None
     except OSError as e:
         raise DemonstrationError(f"cannot read: {e.strerror}", file=path) from None
 
@@ -118,7 +124,7 @@ def read_dataset(path, *, max_gap=DEFAULT_MAX_GAP) -> Dataset:
     labels_csv = path / "labels.csv"
     demos = []
     if labels_csv.exists():
-        rows = list(csv.reader(io.StringIO(labels_csv.read_text())))
+        rows = list(csv.reader(io.StringIO(read_text_file(labels_csv))))
         if not rows or [h.strip() for h in rows[0][:2]] != ["file", "label"]:
             raise DemonstrationError("header must be 'file,label'", file=labels_csv, row=1, row_kind="line")
         for i, r in enumerate(rows[1:]):
@@ -189,6 +195,10 @@ def write_npz(dataset: Dataset, path) -> Path:
 
 def read_npz(path, *, max_gap=DEFAULT_MAX_GAP) -> Dataset:
     path = Path(path)
+    try:
+        check_npz(path, "dataset", max_values=limits.MAX_DATASET_VALUES)
+    except InputFileError as e:
+        raise DemonstrationError(e.reason, file=path) from None
     try:
         z = np.load(path, allow_pickle=False)
     except Exception as e:  # noqa: BLE001 - any failure means "not our file"

@@ -72,8 +72,9 @@ class DemonstrationError(ValueError):
             parts.append(self.file)
         if row is not None:
             parts.append(f"{row_kind} {row}")
-        if column is not None:
-            parts.append(f"column {column!r}")
+        if column is not None:      # a name from the file: shown short and escaped
+            text = str(column)
+            parts.append(f"column {text[:40]!r}" + ("..." if len(text) > 40 else ""))
         where = ", ".join(parts)
         super().__init__(f"{where}: {message}" if where else message)
 

@@ -14,6 +14,8 @@ import warnings
 
 import numpy as np
 
+from models import limits
+
 from .schema import (CHANNELS, DEFAULT_MAX_GAP, HAND_CHANNELS, OBJECT_CHANNELS, QUATERNION_TOLERANCE,
                      TIME_COLUMN, Demonstration, DemonstrationError, DemonstrationWarning, _HAND_IDX, _QUAT_IDX)
 
@@ -74,7 +76,12 @@ def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEF
     missing = [c for c in CHANNELS if c not in seen]
     if missing:
         raise DemonstrationError(f"missing channel ({len(missing)} missing)", file=file, column=missing[0])
+    if np.iscomplexobj(t) or np.iscomplexobj(values):
+        raise DemonstrationError("complex values; a demonstration holds real numbers", file=file)
     t = np.asarray(t, dtype=float).reshape(-1)
+    if t.shape[0] > limits.MAX_SAMPLES:
+        raise DemonstrationError(f"{t.shape[0]} samples; at most {limits.MAX_SAMPLES} (an hour at "
+                                 "120 Hz) per demonstration", file=file)
     values = np.array(values, dtype=float, copy=True)
     if values.ndim != 2 or values.shape != (t.shape[0], len(channels)):
         raise DemonstrationError(

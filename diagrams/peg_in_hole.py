@@ -15,6 +15,7 @@ from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
                                    draw_estimate_error, require)
+from models import limits
 from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
 from systems.control.body_frame_pose import BodyFramePose
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
@@ -119,7 +120,8 @@ class PegInHoleConfig:
         require(self, min(s.pitch, s.arc_step, s.max_radius, s.inside_depth) > 0, "spiral",
                 "pitch, arc_step, max_radius and inside_depth must be positive (m)")
         require(self, -1 <= s.lift <= 1, "spiral", "lift must be in [-1, 1]")
-        require(self, self.success_tolerance > 0, "success_tolerance", "must be positive (m)")
+        require(self, 0 < self.success_tolerance <= limits.TOLERANCE.hi, "success_tolerance",
+                f"must be in (0, {limits.TOLERANCE.hi}] m ({limits.TOLERANCE.why})")
         require(self, int(self.horizon) == self.horizon and self.horizon >= 1, "horizon",
                 "must be a positive integer")
         require(self, 0 <= self.hole_xy_error <= 0.05, "hole_xy_error", "must be in [0, 0.05] m")

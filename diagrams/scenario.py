@@ -13,6 +13,9 @@ from typing import Union
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from d2a_io.inputs import read_input_text
+from d2a_io.yaml_check import check_yaml_text
+from models import limits
 from models.scenes import SCENES, NutBoltScene, PegHoleScene, PickPlaceScene
 
 # A comfortable configuration with the hand pointing down above the table (rad).
@@ -55,6 +58,11 @@ class FingerGrasp:
                      "pad_point_radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"FingerGrasp.{name} = {getattr(self, name)}: must be positive")
+        for name, lim in (("max_force", limits.FINGER_FORCE), ("stiffness", limits.FINGER_STIFFNESS),
+                          ("damping", limits.FINGER_DAMPING), ("pad_stiffness", limits.POINT_STIFFNESS),
+                          ("pad_friction", limits.FRICTION), ("pad_dissipation", limits.DISSIPATION),
+                          ("pad_point_radius", limits.POINT_RADIUS)):
+            limits.check("FingerGrasp", name, getattr(self, name), lim)
         if not 0 <= self.initial_width <= 0.08:
             raise ValueError(f"FingerGrasp.initial_width = {self.initial_width}: must be in [0, 0.08] m")
         return self
@@ -97,10 +105,23 @@ class Scenario:
     def validate(self) -> "Scenario":
         """Raise ValueError naming the offending field; return self."""
         p = self.plant_config
-        if not 0 < p.time_step <= 0.01:
-            raise ValueError(f"Scenario.plant_config.time_step = {p.time_step}: must be in (0, 0.01] s")
-        if len(self.robot.q0) != 7:
-            raise ValueError(f"Scenario.robot.q0 = {self.robot.q0}: must have 7 joint angles (rad)")
+        limits.check_plant_config("Scenario.plant_config", p)
+        limits.check_finite(self, "Scenario")
+        limits.check_q0("Scenario.robot", self.robot.q0)
+        c = self.controller
+        for name, lim in (("translational_stiffness", limits.IMPEDANCE_STIFFNESS),
+                          ("rotational_stiffness", limits.IMPEDANCE_STIFFNESS),
+                          ("nullspace_stiffness", limits.NULLSPACE_STIFFNESS),
+                          ("damping_ratio", limits.DAMPING_RATIO),
+                          ("torque_rate_limit", limits.TORQUE_RATE)):
+            limits.check("Scenario.controller", name, getattr(c, name), lim)
+        s = self.substepper
+        for name, lim, integer in (("substeps_per_mm", limits.SUBSTEPS_PER_MM, False),
+                                   ("ticks_per_substep", limits.TICKS_PER_SUBSTEP, True),
+                                   ("settle_ticks", limits.SETTLE_TICKS, True),
+                                   ("continue_threshold", limits.CONTINUE_THRESHOLD, False),
+                                   ("max_translation", limits.MAX_TRANSLATION, False)):
+            limits.check("Scenario.substepper", name, getattr(s, name), lim, integer=integer)
         if type(self.scene) not in SCENES:
             raise ValueError(f"Scenario.scene: {type(self.scene).__name__} is not a registered scene")
         self.scene.validate()
@@ -120,14 +141,19 @@ def load_yaml(schema, path=None, data=None, defaults=None):
     and the field and raise ValueError (unknown keys are refused)."""
     import yaml
     where = path or "YAML"
+    if path is not None:        # a regular file of at most limits.MAX_YAML_BYTES, UTF-8
+        data = read_input_text(path, "yaml")
+    if len(data) > limits.MAX_YAML_BYTES:
+        raise ValueError(f"{where}: {len(data)} characters, more than a YAML file may have "
+                         f"({limits.MAX_YAML_BYTES})")
+    check_yaml_text(data, str(where), max_depth=limits.MAX_YAML_DEPTH)
     try:
-        return yaml_load_typed(schema=schema, filename=path, data=data,
+        return yaml_load_typed(schema=schema, data=data,
                                defaults=defaults if defaults is not None else schema())
     except (RuntimeError, yaml.YAMLError, UnicodeDecodeError) as e:   # keys, tags, syntax
         raise ValueError(f"{where}: {_one_line(e)}") from None
     except (ValueError, TypeError) as e:     # a value of the wrong type
-        text = data if data is not None else open(path).read()
-        fields = _fields_holding(text, str(e))
+        fields = _fields_holding(data, str(e))
         named = f" (field {', '.join(fields)})" if fields else ""
         raise ValueError(f"{where}{named}: {e}") from None
 

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from diagrams.compliant import AddVisualizers, CompliantStack
+from models import limits
 
 
 @dataclass
@@ -31,6 +32,9 @@ def check_scenario(config, scene_type, grasp_type=None, why: str = "") -> None:
     """Validate a task config's scenario and check its scene (and grasp) type."""
     config.scenario.validate()
     name = type(config).__name__
+    limits.check_finite(config)            # NaN/inf in any task field (models/limits.py)
+    if hasattr(config, "horizon"):
+        limits.check(name, "horizon", config.horizon, limits.HORIZON, integer=True)
     if not isinstance(config.scenario.scene, scene_type):
         raise ValueError(f"{name}.scenario.scene must be a !{scene_type.__name__}")
     if grasp_type is not None and not isinstance(config.scenario.grasp, grasp_type):

@@ -30,6 +30,7 @@ import numpy as np
 
 from classification.schema import DEFAULT_MAX_GAP, HAND_CHANNELS, Demonstration, DemonstrationWarning
 from classification.validation import validate
+from d2a_io.inputs import check_input_file, read_input_text
 
 from . import require_extra
 from .align import ObjectTrack, sample_track
@@ -73,10 +74,7 @@ def read_timestamps(path) -> np.ndarray:
     optional first line ``t``; blank lines skipped), strictly increasing. ValueError
     naming the file and the line."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text file") from None
+    text = read_input_text(path, "track")     # a regular file of a bounded size, UTF-8
     out = []
     for i, line in enumerate(text.splitlines()):
         s = line.strip().split(",")[0].strip()
@@ -143,7 +141,7 @@ def open_inputs(video, calibration: VideoCalibration, *, timestamps=None, depth=
 
     Needs the extra (:class:`~frontend.video.MissingExtra` otherwise)."""
     cv2, _ = require_extra()
-    video = Path(video)
+    video = check_input_file(video, "video")      # not a FIFO: OpenCV would wait on it
     with _quiet_native_stderr():
         cap = cv2.VideoCapture(str(video))
         try:

@@ -56,6 +56,7 @@ from pydrake.multibody.tree import (FixedOffsetFrame, PdControllerGains, Rotatio
 from pydrake.systems.primitives import ConstantVectorSource
 
 from models.panda import FINGER_PAD_SIZE, FINGERTIP_Z
+from models import limits
 from models.scenes.contact import AddTable, contact_properties
 from models.scenes.handles import SceneHandles
 
@@ -118,6 +119,22 @@ class NutBoltScene:
         def need(ok, name, why):
             if not ok:
                 raise ValueError(f"NutBoltScene.{name} = {getattr(self, name)!r}: {why}")
+        limits.check_finite(self)
+        for name in ("pitch", "bolt_diameter", "pitch_diameter", "across_flats", "nut_height",
+                     "washer_outer_diameter", "washer_thickness", "grasp_height"):
+            limits.check("NutBoltScene", name, getattr(self, name), limits.LENGTH)
+        limits.check("NutBoltScene", "nut_density", self.nut_density, limits.DENSITY)
+        limits.check("NutBoltScene", "nut_hydroelastic_modulus", self.nut_hydroelastic_modulus,
+                     limits.MODULUS)
+        limits.check("NutBoltScene", "nut_resolution_hint", self.nut_resolution_hint,
+                     limits.RESOLUTION_HINT)
+        limits.check("NutBoltScene", "point_stiffness", self.point_stiffness, limits.POINT_STIFFNESS)
+        limits.check("NutBoltScene", "friction", self.friction, limits.FRICTION)
+        limits.check("NutBoltScene", "hunt_crossley_dissipation", self.hunt_crossley_dissipation,
+                     limits.DISSIPATION)
+        need(0 < self.thread_turns <= 100, "thread_turns", "must be in (0, 100] turns")
+        need(len(self.bolt_xy) == 2, "bolt_xy", "must be [x, y]")
+        limits.check_xy("NutBoltScene", "bolt_xy", self.bolt_xy)
         need(len(self.bolt_xy) == 2 and 0.3 <= math.hypot(*self.bolt_xy) <= 0.75, "bolt_xy",
              "must be (x, y) within the Panda's reach, 0.3 to 0.75 m from its base")
         for name in ("pitch", "bolt_diameter", "pitch_diameter", "across_flats", "nut_height",
@@ -127,6 +144,9 @@ class NutBoltScene:
         for name in ("running_torque", "friction_damping", "joint_damping", "friction",
                      "hunt_crossley_dissipation"):
             need(getattr(self, name) >= 0, name, "must be >= 0")
+        for name, hi in (("running_torque", 100.0), ("friction_damping", 1e6), ("joint_damping", 1e3)):
+            need(getattr(self, name) <= hi, name, f"must be <= {hi:g} (N m, N m s/rad: an M20 "
+                 "thread runs at 0.3 N m; larger only stiffens the solve)")
         need(self.pitch_diameter < self.bolt_diameter, "pitch_diameter",
              "must be smaller than bolt_diameter")
         need(self.across_flats > self.bolt_diameter, "across_flats",
@@ -135,6 +155,7 @@ class NutBoltScene:
              "must fit the Panda hand's 80 mm opening with 5 mm to spare")
         need(self.washer_outer_diameter > self.bolt_diameter, "washer_outer_diameter",
              "must exceed bolt_diameter")
+        limits.check("NutBoltScene", "nut_mass", self.nut_mass, limits.PAYLOAD)
         need(self.nut_contact in NUT_CONTACTS, "nut_contact", f"choose one of {NUT_CONTACTS}")
         need(self.grasp_height - 0.5 * FINGER_PAD_SIZE[2] > 0, "grasp_height",
              f"the pads ({FINGER_PAD_SIZE[2]} m high) would reach below the nut's bottom")

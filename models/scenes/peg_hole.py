@@ -32,6 +32,7 @@ from pydrake.geometry import Box, Cylinder
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia
 
+from models import limits
 from models.scenes.contact import AddTable, contact_properties
 from models.scenes.handles import SceneHandles
 
@@ -85,10 +86,20 @@ class PegHoleScene:
         def need(ok, name, why):
             if not ok:
                 raise ValueError(f"PegHoleScene.{name} = {getattr(self, name)!r}: {why}")
-        for name in ("peg_diameter", "peg_length", "peg_mass", "hole_diameter",
-                     "hole_depth", "block_height", "block_width",
-                     "peg_hydroelastic_modulus", "peg_resolution_hint"):
-            need(float(getattr(self, name)) > 0, name, "must be positive")
+        limits.check_finite(self)
+        for name in ("peg_diameter", "peg_length", "hole_diameter", "hole_depth",
+                     "block_height", "block_width"):
+            limits.check("PegHoleScene", name, getattr(self, name), limits.LENGTH)
+        limits.check("PegHoleScene", "peg_mass", self.peg_mass, limits.PAYLOAD)
+        limits.check("PegHoleScene", "peg_hydroelastic_modulus", self.peg_hydroelastic_modulus,
+                     limits.MODULUS)
+        limits.check("PegHoleScene", "peg_resolution_hint", self.peg_resolution_hint,
+                     limits.RESOLUTION_HINT)
+        limits.check("PegHoleScene", "hole_facets", self.hole_facets, limits.HOLE_FACETS, integer=True)
+        limits.check("PegHoleScene", "friction", self.friction, limits.FRICTION)
+        limits.check("PegHoleScene", "hunt_crossley_dissipation", self.hunt_crossley_dissipation,
+                     limits.DISSIPATION)
+        limits.check("PegHoleScene", "point_stiffness", self.point_stiffness, limits.POINT_STIFFNESS)
         need(self.hole_diameter > self.peg_diameter, "hole_diameter",
              f"must exceed peg_diameter {self.peg_diameter} (radial clearance "
              f"{self.radial_clearance:.4g} m must be positive)")
@@ -106,6 +117,10 @@ class PegHoleScene:
         need(int(self.hole_facets) == self.hole_facets and self.hole_facets >= 16,
              "hole_facets", "must be an integer >= 16")
         need(len(self.block_xy) == 2, "block_xy", "must be [x, y]")
+        limits.check_xy("PegHoleScene", "block_xy", self.block_xy)
+        need(self.radial_clearance <= limits.CLEARANCE.hi, "hole_diameter",
+             f"a peg of {self.peg_diameter} m does not fit a hole of it: radial clearance "
+             f"{self.radial_clearance:.4g} m exceeds {limits.CLEARANCE.hi} m")
         need(self.wall_contact in ("hydroelastic", "point"), "wall_contact",
              "must be hydroelastic or point")
         need(self.top_contact in ("hydroelastic", "point"), "top_contact",

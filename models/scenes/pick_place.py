@@ -24,6 +24,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import SpatialInertia
 
 from models.panda import FINGERTIP_Z
+from models import limits
 from models.scenes.contact import AddTable, contact_properties
 from models.scenes.handles import SceneHandles
 
@@ -60,6 +61,13 @@ class PickPlaceScene:
         def need(ok, name, why):
             if not ok:
                 raise ValueError(f"PickPlaceScene.{name} = {getattr(self, name)!r}: {why}")
+        limits.check_finite(self)
+        for name in ("object_density", "support_density"):
+            limits.check("PickPlaceScene", name, getattr(self, name), limits.DENSITY)
+        limits.check("PickPlaceScene", "point_stiffness", self.point_stiffness, limits.POINT_STIFFNESS)
+        limits.check("PickPlaceScene", "friction", self.friction, limits.FRICTION)
+        limits.check("PickPlaceScene", "hunt_crossley_dissipation", self.hunt_crossley_dissipation,
+                     limits.DISSIPATION)
         need(0.01 <= self.object_size <= 0.075, "object_size",
              "must be in [0.01, 0.075] m (the Panda hand opens 80 mm)")
         for name in ("object_density", "support_density", "point_stiffness"):
@@ -72,6 +80,10 @@ class PickPlaceScene:
         need(all(min(s[:2]) >= self.object_size for s in self.support_sizes),
              "support_sizes", "each support's top must be at least as wide as the object")
         need(len(self.target) == 3, "target", "must be [x, y, yaw]")
+        limits.check_xy("PickPlaceScene", "target", self.target[:2])
+        need(all(max(s) <= limits.LENGTH.hi for s in self.support_sizes), "support_sizes",
+             f"each size at most {limits.LENGTH.hi} m ({limits.LENGTH.why})")
+        limits.check("PickPlaceScene", "object_mass", self.object_mass, limits.PAYLOAD)
         return self
 
 
