@@ -54,6 +54,9 @@ class _RowOf:
         return int(i) + self.offset
 
 
+_POSITION_IDX = np.array([i for i, c in enumerate(CHANNELS) if c.endswith(("_x", "_y", "_z"))])
+
+
 def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEFAULT_MAX_GAP,
              row_offset=0, row_kind="frame") -> Demonstration:
     """Check and repair one demonstration; return it with channels in canonical order.
@@ -105,6 +108,13 @@ def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEF
     if inf.size:
         r, c = inf[0]
         raise DemonstrationError("infinite value", file=file, row=row_of(r), column=CHANNELS[c], row_kind=row_kind)
+    far = np.argwhere(np.abs(np.nan_to_num(values[:, _POSITION_IDX])) > limits.MAX_ABS_POSITION.hi)
+    if far.size:
+        r, c = far[0]
+        raise DemonstrationError(
+            f"position {values[r, _POSITION_IDX[c]]:.4g} m: beyond {limits.MAX_ABS_POSITION.hi:g} m "
+            f"({limits.MAX_ABS_POSITION.why})", file=file, row=row_of(r),
+            column=CHANNELS[_POSITION_IDX[c]], row_kind=row_kind)
     obj_nan = np.argwhere(np.isnan(values[:, len(HAND_CHANNELS):]))
     if obj_nan.size:
         r, c = obj_nan[0]

@@ -46,3 +46,22 @@ def check_yaml_text(text: str, where: str = "YAML", *, max_depth: int = 64) -> N
                 node_done()
     except yaml.YAMLError:
         return          # the loader reports syntax errors with its own message
+
+
+def checked_yaml_text(path=None, data: str | None = None, where: str | None = None) -> str:
+    """The text of a YAML file (a regular file within the size limit of the ``"yaml"`` kind)
+    or string, checked by :func:`check_yaml_text` against the limits of ``models.limits``."""
+    from models import limits
+
+    from .inputs import read_input_text
+
+    where = where or (str(path) if path is not None else "YAML")
+    if path is not None:
+        data = read_input_text(path, "yaml")
+    if data is None:
+        raise ValueError(f"{where}: no YAML given")
+    if len(data) > limits.MAX_YAML_BYTES:
+        raise ValueError(f"{where}: {len(data)} characters, more than the {limits.MAX_YAML_BYTES} "
+                         "a YAML document may have")
+    check_yaml_text(data, where, max_depth=limits.MAX_YAML_DEPTH)
+    return data

@@ -13,8 +13,7 @@ from typing import Union
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from d2a_io.inputs import read_input_text
-from d2a_io.yaml_check import check_yaml_text
+from d2a_io.yaml_check import checked_yaml_text
 from models import limits
 from models.scenes import SCENES, NutBoltScene, PegHoleScene, PickPlaceScene
 
@@ -141,12 +140,8 @@ def load_yaml(schema, path=None, data=None, defaults=None):
     and the field and raise ValueError (unknown keys are refused)."""
     import yaml
     where = path or "YAML"
-    if path is not None:        # a regular file of at most limits.MAX_YAML_BYTES, UTF-8
-        data = read_input_text(path, "yaml")
-    if len(data) > limits.MAX_YAML_BYTES:
-        raise ValueError(f"{where}: {len(data)} characters, more than a YAML file may have "
-                         f"({limits.MAX_YAML_BYTES})")
-    check_yaml_text(data, str(where), max_depth=limits.MAX_YAML_DEPTH)
+    # a regular file within the size limit, UTF-8, no duplicate keys, nesting bounded
+    data = checked_yaml_text(path, data, str(where))
     try:
         return yaml_load_typed(schema=schema, data=data,
                                defaults=defaults if defaults is not None else schema())

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from models import limits
+
 #: The recordings' rate (Azure Kinect, thesis): ``.ts`` files carry no time stamps.
 TS_RATE_HZ = 30.0
 DEMO_SUFFIXES = (".csv", ".npz", ".ts")
@@ -113,6 +115,8 @@ def prepare_task(task, estimate, truth=None, scenario_file=None):
     """(config, reset options) of ``task`` from the demonstration's parameters."""
     from diagrams.tasks import TASKS, load_task_config
     config = load_task_config(task, scenario_file)
+    limits.check_task_parameters(estimate, "the demonstration's")   # before any scene is built
+    limits.check_task_parameters(truth, "the demonstration's true")
     return TASKS[task].from_demo(config, estimate, truth)
 
 

@@ -84,7 +84,10 @@ TOLERANCE = Limit(0.0, 0.1, "m", "a success tolerance larger than 10 cm accepts 
 # --- names Drake accepts --------------------------------------------------------------------
 CONTACT_MODELS = ("point", "hydroelastic", "hydroelastic_with_fallback")
 CONTACT_APPROXIMATIONS = ("", "tamsi", "sap", "similar", "lagged")
-CONTACT_SOLVERS = ("", "tamsi", "sap")
+
+#: A position in a demonstration (m, any of its frames: table, camera).
+MAX_ABS_POSITION = Limit(-10.0, 10.0, "m", "a table-top recording spans a metre; beyond 10 m is a "
+                                           "unit error (mm read as m) or garbage")
 
 # --- sizes of what the readers take -------------------------------------------------------
 #: Samples of one demonstration: an hour at 120 Hz (the synthetic ones have ~200).
@@ -193,8 +196,7 @@ def check_plant_config(owner: str, p) -> None:
     finite tolerances."""
     check(owner, "time_step", p.time_step, TIME_STEP)
     for name, allowed in (("contact_model", CONTACT_MODELS),
-                          ("discrete_contact_approximation", CONTACT_APPROXIMATIONS),
-                          ("discrete_contact_solver", CONTACT_SOLVERS)):
+                          ("discrete_contact_approximation", CONTACT_APPROXIMATIONS)):
         v = getattr(p, name)
         if v not in allowed:
             raise ValueError(f"{owner}.{name} = {v!r}: choose one of {', '.join(repr(a) for a in allowed)}")

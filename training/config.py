@@ -174,10 +174,8 @@ def load_train_config(path=None, data=None) -> TrainConfig:
     from diagrams.scenario import load_yaml
     import yaml
     where = str(path) if path is not None else "YAML"
-    try:
-        text = data if data is not None else open(path, encoding="utf-8").read()
-    except UnicodeDecodeError:
-        raise ValueError(f"{where}: not a text file") from None
+    from d2a_io.yaml_check import checked_yaml_text
+    text = checked_yaml_text(path, data, where)   # regular file, size, depth, duplicate keys
 
     class _TagTolerant(yaml.SafeLoader):     # the task's tags (!PegHoleScene) read as mappings
         pass

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from d2a_io import write_json, write_text
+from d2a_io import check_run_folder, write_json, write_text
 from training import checkpoint
 from training.config import TrainConfig, check_config, dump_train_config, load_train_config, replace
 
@@ -300,6 +300,7 @@ def train(config: TrainConfig, out_dir, *, progress: bool = True) -> dict:
     task cancelled) the run checkpoints, writes result.json unfinished and re-raises."""
     config = check_config(replace(config))
     out = Path(out_dir)
+    check_run_folder(out)     # no link in the run folder points out of it (d2a_io.inputs)
     status = run_status(out, config)
     if status == "finished":
         return dict(read_result(out), skipped=True)
