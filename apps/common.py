@@ -76,6 +76,13 @@ from d2a_io import InputFileError, check_input_file, dumps_json, write_bytes, wr
 EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143       # 128 + SIGTERM, as a shell reports a process ended by it
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread by :func:`run_main`'s handler: a
+    KeyboardInterrupt, so that everything that keeps finished work on Ctrl-C (the
+    results writer, training's checkpoint) keeps it on SIGTERM too."""
 
 
 class UsageError(Exception):
@@ -369,19 +376,40 @@ def run_main(fn, argv=None) -> int:
     """Run ``fn(argv)`` under the convention: 0 / its return value, 2 on bad input (one line
     ``error: ...`` on stderr), 130 on Ctrl-C. argparse's exits (``--help``: 0, usage
     errors: 2) become return values, so ``main(argv)`` can be called in-process."""
+    previous = _install_sigterm()
+    _RUN["terminated"] = False
+    _RUN["active"] = True
+    _RUN["deferred"] = []
     try:
-        return fn(argv) or 0
+        rc = fn(argv) or 0
+        if _RUN["deferred"]:        # a replay that could not be written, after the JSON was
+            for e in _RUN["deferred"]:
+                print(f"error: {e.filename}: {_one_line(e.strerror or e)}", file=sys.stderr)
+            return EXIT_USAGE
+        if rc == EXIT_INTERRUPTED and _RUN["terminated"]:
+            rc = EXIT_TERMINATED    # the app kept its finished records and stopped, on SIGTERM
+            print("terminated (SIGTERM)", file=sys.stderr)
+        return rc
+    except Terminated:
+        print("terminated (SIGTERM): finished records written, marked interrupted", file=sys.stderr)
+        return EXIT_TERMINATED
     except SystemExit as e:
         if e.code is None or isinstance(e.code, int):
             return int(e.code or 0)
         print(f"error: {_one_line(e.code)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        if _RUN["terminated"]:
+            print("terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_TERMINATED
         print("interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except ImportError as e:
         if not is_interrupt(e):
             raise
+        if _is_terminated(e):
+            print("terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_TERMINATED
         print("interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (UsageError, ValueError) as e:  # ValueError: invalid configuration values
@@ -391,6 +419,44 @@ def run_main(fn, argv=None) -> int:
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""
         print(f"error: {where}{_one_line(e.strerror or e)}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        _RUN["active"] = False
+        _restore_sigterm(previous)
+
+
+#: run_main's state: whether an app runs under it, whether SIGTERM came, replays whose
+#: write failed (reported after the app returned, so that its JSON was attempted first).
+_RUN: dict = {"active": False, "terminated": False, "deferred": []}
+
+
+def _raise_terminated(signum, frame):
+    _RUN["terminated"] = True
+    raise Terminated()
+
+
+def _install_sigterm():
+    """SIGTERM raises :class:`Terminated` while an app runs (main thread only: a signal
+    handler cannot be set elsewhere); returns the handler to restore."""
+    import signal
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def _restore_sigterm(previous) -> None:
+    import signal
+    if previous is not None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _is_terminated(exc) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Terminated):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 # ---------------------------------------------------------------------------------------
@@ -456,6 +522,14 @@ def save_replay(visualizer, meshcat, path) -> None:
     """Stop the Meshcat recording and write it as a static HTML replay (atomically)."""
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    write_text(path, meshcat.StaticHtml())
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        write_text(path, meshcat.StaticHtml())
+    except OSError as e:
+        if not _RUN["active"]:
+            raise
+        # a full disk: the (small) JSON of the finished records is still attempted; the
+        # error is reported, naming this file, when the app returns (exit 2)
+        _RUN["deferred"].append(e if e.filename else OSError(e.errno, e.strerror, str(path)))
+        return
     print(f"replay written to {path}")

@@ -43,7 +43,10 @@ def atomic_open(path, mode: str = "w", **kwargs):
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path} is a folder")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, str(path)) from e
     try:
         with os.fdopen(fd, mode, **kwargs) as f:
             yield f
@@ -51,6 +54,12 @@ def atomic_open(path, mode: str = "w", **kwargs):
             os.fsync(f.fileno())
         os.chmod(tmp, umask_mode("file"))
         os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        if e.filename is None:    # a write or fsync error (full disk): name the target
+            raise OSError(e.errno, e.strerror, str(path)) from e
+        raise
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -28,6 +28,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from training.local_ray import init_local, probe_ray_head
+
 ROOT = Path(__file__).resolve().parents[1]
 EXTRA = "pip install -e '.[ray]'"
 #: Object store of a local instance (bytes): configs, records and results are small.
@@ -57,7 +59,8 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
     if ray.is_initialized():            # a caller's session (e.g. a test's): use it as it is
         yield ray
         return
-    old = {k: os.environ.get(k) for k in ("RAY_USAGE_STATS_ENABLED", "PYTHONPATH")}
+    old = {k: os.environ.get(k) for k in ("RAY_USAGE_STATS_ENABLED", "PYTHONPATH", "RAY_AUTH_MODE",
+                                          "RAY_AUTH_TOKEN")}
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"          # offline: no usage report
     paths = [str(ROOT)] + ([old["PYTHONPATH"]] if old["PYTHONPATH"] else [])
     os.environ["PYTHONPATH"] = os.pathsep.join(paths)    # local workers import the project
@@ -72,7 +75,7 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
             _probe(address)
             kwargs.update(address=address)
         try:
-            ray.init(**kwargs)
+            init_local(ray, **kwargs) if address is None else ray.init(**kwargs)   # loopback, token
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"--address {address}" if address else "a local Ray instance"
             hint = (" (a cluster started without RAY_AUTH_MODE=token refuses this driver's token: "
@@ -94,17 +97,15 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
 def _probe(address: str, timeout_s: float = 3.0) -> None:
     """A HOST:PORT address answers a TCP connection within ``timeout_s`` (Ray itself retries
     an unreachable one for minutes, logging every few seconds); ``auto`` is left to Ray."""
-    import socket
     if address == "auto":
         return
     host, sep, port = address.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise RayUnavailable(f"--address {address}: expected auto or HOST:PORT (the head's GCS port)")
     try:
-        socket.create_connection((host, int(port)), timeout=timeout_s).close()
-    except OSError as e:
-        raise RayUnavailable(f"--address {address}: cannot reach it "
-                             f"({getattr(e, 'strerror', None) or type(e).__name__})") from None
+        probe_ray_head(host, int(port), timeout_s)    # TCP and an HTTP/2 (gRPC) answer
+    except ConnectionError as e:
+        raise RayUnavailable(f"--address {address}: {e}") from None
 
 
 # ---------------------------------------------------------------------------------------
