@@ -2,6 +2,7 @@
 the sweep's trials and derived seeds."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -154,8 +155,10 @@ def test_sweep_seeds_derive_from_the_sweep_seed():
                                  "small": {"task.scenario.scene.friction": 0.3}},
                      grid={"td3.hidden": ["[8]", "[8, 8]"]})
     ts = trials(spec)
-    assert [t.name for t in ts][:3] == ["big/td3.hidden=[8]/seed0", "big/td3.hidden=[8]/seed1",
-                                        "big/td3.hidden=[8,8]/seed0"]
+    names = [t.name for t in ts][:3]     # readable values, then 8 hex digits of the exact ones
+    assert [re.sub(r"~[0-9a-f]{8}/", "~#/", n) for n in names] == [
+        "big/td3.hidden=[8]~#/seed0", "big/td3.hidden=[8]~#/seed1", "big/td3.hidden=[8,8]~#/seed0"]
+    assert names[0].rsplit("/", 1)[0] == names[1].rsplit("/", 1)[0] != names[2].rsplit("/", 1)[0]
     assert len(ts) == 8 and [t.config.seed for t in ts] == s3[:2] * 4   # same seeds in every condition
     assert ts[0].config.task.scene.friction == 1.0 and ts[0].config.task.mixer.mode == "constant"
     assert ts[-1].config.task.scene.friction == 0.3 and ts[-1].config.td3.hidden == [8, 8]
@@ -181,7 +184,8 @@ def test_sweep_spec_loads_from_yaml(tmp_path):
     spec = load_spec(tmp_path / "s.yaml")
     ts = trials(spec)
     assert len(ts) == 4 and ts[0].config.td3.total_steps == 40 and ts[0].config.task.scene.friction == 0.5
-    assert ts[0].name == "const/td3.learning_rate=0.001/seed0" and ts[2].config.td3.learning_rate == 0.01
+    assert re.fullmatch(r"const/td3\.learning_rate=0\.001~[0-9a-f]{8}/seed0", ts[0].name)
+    assert ts[2].config.td3.learning_rate == 0.01
     (tmp_path / "bad.yaml").write_text("seeds: 0\n")
     with pytest.raises(ValueError, match="seeds"):
         load_spec(tmp_path / "bad.yaml")

@@ -45,10 +45,20 @@ def _loopback_node_address(ray):
         services.resolve_ip_for_localhost = original
 
 
+def refresh_auth_config() -> None:
+    """Make this process read ``RAY_AUTH_MODE``/``RAY_AUTH_TOKEN`` again: Ray caches both
+    when it is imported (as ``ray.init`` does when it turns token mode on itself)."""
+    from ray._raylet import AuthenticationTokenLoader, Config
+    Config.initialize("")
+    AuthenticationTokenLoader.instance().reset_cache()
+
+
 def init_local(ray, **kwargs):
     """``ray.init(**kwargs)`` of a new local instance on 127.0.0.1 with token
-    authentication (the caller restores ``RAY_AUTH_MODE``/``RAY_AUTH_TOKEN`` afterwards)."""
+    authentication (the caller restores ``RAY_AUTH_MODE``/``RAY_AUTH_TOKEN`` afterwards,
+    then calls :func:`refresh_auth_config`)."""
     os.environ.update(auth_environment())
+    refresh_auth_config()
     with _loopback_node_address(ray):
         return ray.init(_node_ip_address=LOOPBACK, **kwargs)
 

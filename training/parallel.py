@@ -28,7 +28,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from training.local_ray import init_local, probe_ray_head
+from training.local_ray import init_local, probe_ray_head, refresh_auth_config
 
 ROOT = Path(__file__).resolve().parents[1]
 EXTRA = "pip install -e '.[ray]'"
@@ -90,6 +90,7 @@ def ray_session(num_cpus=None, address=None, flag: str = "--workers"):
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+        refresh_auth_config()       # this process reads the restored RAY_AUTH_* again
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 

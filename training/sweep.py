@@ -22,17 +22,21 @@ Seeds: repetition ``i`` of every condition and grid point trains with seed
 32-bit integer), so conditions are compared on the same seeds, the repetitions'
 seeds are statistically independent, and raising ``seeds`` keeps the earlier ones.
 
-The folder of a trial is ``OUT/<condition>/<field=value,...>/seed<i>`` (the parts that
-apply); a trial is an idempotent ``training.train`` run folder, so rerunning a sweep
+The folder of a trial is ``OUT/<condition>/<field=value,...~digest>/seed<i>`` (the parts
+that apply; ``digest``: 8 hex digits of the SHA-256 of the exact grid values, so values
+that print alike get folders of their own, :func:`condition_digest`); a trial is an idempotent ``training.train`` run folder, so rerunning a sweep
 skips the finished trials and resumes the unfinished ones.
 """
 
 import itertools
+import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from models import limits
 
 from training.config import MAX_SEED, TrainConfig, check_config, replace
 
@@ -109,6 +113,16 @@ def _label(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value).replace("/", "_").replace(" ", "")
 
 
+def condition_digest(point: dict) -> str:
+    """8 hex digits of SHA-256 over the exact values of a grid point (``repr``: every digit
+    of a float), so that values that print alike (0.0003 and 0.00030000001 are both
+    ``0.0003`` in ``%g``) still get folders of their own, and a folder's name does not
+    change between runs (Python's ``hash`` would)."""
+    import hashlib
+    text = repr(sorted((k, repr(v)) for k, v in point.items()))
+    return hashlib.sha256(text.encode()).hexdigest()[:8]
+
+
 def check_spec(spec: SweepSpec) -> SweepSpec:
     """The sweep seed and counts in range, names usable as folder names; ValueError."""
     if isinstance(spec.seed, bool) or not 0 <= spec.seed <= MAX_SEED:
@@ -121,6 +135,14 @@ def check_spec(spec: SweepSpec) -> SweepSpec:
     for dotted, values in spec.grid.items():
         if not values:
             raise ValueError(f"grid.{dotted}: an empty list of values")
+        seen = [v for i, v in enumerate(values) if v in values[:i]]
+        if seen:
+            raise ValueError(f"grid.{dotted}: the value {seen[0]!r} is listed twice (one trial "
+                             "folder each; a repeat would train the same trial twice)")
+    points = math.prod(len(v) for v in spec.grid.values()) * max(1, len(spec.conditions))
+    if points > limits.MAX_GRID_POINTS:
+        raise ValueError(f"grid: {points} conditions x grid points, more than {limits.MAX_GRID_POINTS} "
+                         "(each trains for minutes to hours)")
     check_config(spec.base)
     return spec
 
@@ -138,6 +160,8 @@ def trials(spec: SweepSpec) -> list[Trial]:
             point.update(zip(axes, combo))
             changes = {k: _coerce(spec.base, k, v) for k, v in point.items()}
             gridname = ",".join(f"{a}={_label(v)}" for a, v in zip(axes, combo))
+            if axes:      # readable values and the digest of the exact ones: unique, stable
+                gridname += f"~{condition_digest({a: changes[a] for a in axes})}"
             for i, s in enumerate(seeds):
                 name = "/".join(p for p in (cname, gridname, f"seed{i}") if p)
                 config = replace(spec.base, **changes, seed=s)
@@ -146,6 +170,10 @@ def trials(spec: SweepSpec) -> list[Trial]:
                 except ValueError as e:
                     raise ValueError(f"trial {name}: {e}") from None
                 out.append(Trial(name, i, config))
+    names = [t.name for t in out]
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise ValueError(f"trial folder {twice!r} would hold two trials")
     return out
 
 

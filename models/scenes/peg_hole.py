@@ -103,6 +103,9 @@ class PegHoleScene:
         need(self.hole_diameter > self.peg_diameter, "hole_diameter",
              f"must exceed peg_diameter {self.peg_diameter} (radial clearance "
              f"{self.radial_clearance:.4g} m must be positive)")
+        need(self.radial_clearance <= limits.CLEARANCE.hi, "hole_diameter",
+             f"a peg of {self.peg_diameter} m does not fit a hole of it: radial clearance "
+             f"{self.radial_clearance:.4g} m exceeds {limits.CLEARANCE.hi} m")
         need(self.hole_depth <= self.block_height, "hole_depth",
              f"must not exceed block_height {self.block_height}")
         need(self.peg_length > self.hole_depth, "peg_length",
@@ -118,9 +121,6 @@ class PegHoleScene:
              "hole_facets", "must be an integer >= 16")
         need(len(self.block_xy) == 2, "block_xy", "must be [x, y]")
         limits.check_xy("PegHoleScene", "block_xy", self.block_xy)
-        need(self.radial_clearance <= limits.CLEARANCE.hi, "hole_diameter",
-             f"a peg of {self.peg_diameter} m does not fit a hole of it: radial clearance "
-             f"{self.radial_clearance:.4g} m exceeds {limits.CLEARANCE.hi} m")
         need(self.wall_contact in ("hydroelastic", "point"), "wall_contact",
              "must be hydroelastic or point")
         need(self.top_contact in ("hydroelastic", "point"), "top_contact",
