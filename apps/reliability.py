@@ -31,6 +31,7 @@ import warnings
 from pathlib import Path
 
 from apps.common import UsageError, run_main, write_json
+from d2a_io import atomic_open
 
 TRAIN_SEED = 0
 NOISIER = dict(landmark_noise_xy=0.004, landmark_noise_z=0.015, mocap_noise_pos=0.001, left_handed_fraction=0.5)
@@ -156,8 +157,6 @@ def _accepted_at(result, threshold):
 
 
 def _plot(res, choice, path, title):
-    import tempfile
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,13 +187,10 @@ def _plot(res, choice, path, title):
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        with atomic_open(path, "wb") as f:       # atomically, with the user's umask
+            fig.savefig(f, dpi=110, format=path.suffix.lstrip(".").lower())
     finally:
-        Path(tmp).unlink(missing_ok=True)
         plt.close(fig)
 
 

@@ -286,8 +286,9 @@ def calibrated_model_file(path, cv=5):
     from sklearn.base import clone
 
     from .demonstration import to_sktime_panel
-    from .model_io import load_model, read_meta
+    from .model_io import check_demonstration_channels, load_model, read_meta
 
+    check_demonstration_channels(path)      # as classify predict: before anything is fitted
     stored, meta = load_model(path)
     _, arrays = read_meta(path)
     series = np.split(arrays["values"], np.cumsum(arrays["lengths"])[:-1])
@@ -307,19 +308,12 @@ def _read_cached_temperature(path, method, seed, cv):
 
 
 def _write_json_atomic(path, obj):
-    import os
-    import tempfile
+    """The cached temperature: atomically, with the user's umask (d2a_io)."""
+    from d2a_io import write_json
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_json(path, obj)
 
 
 # ---------------------------------------------------------------------------------------

@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from d2a_io import save_npz
+from d2a_io.inputs import InputFileError, check_npz, open_input
+from models import limits
 
 from .conversions import to_sktime_panel
 from .presets import make_classifier
@@ -113,12 +115,18 @@ def read_meta(path):
     """Open and check a model file; returns (meta, arrays). Raises ModelFormatError."""
     path = Path(path)
     try:
-        with open(path, "rb") as f:
+        with open_input(path, "model") as f:       # a regular file within the size limit
             head = f.read(16)
+    except InputFileError as e:
+        raise ModelFormatError(str(e)) from None
     except OSError as e:
         raise ModelFormatError(f"{path}: cannot read ({e.strerror})") from None
     if not zipfile.is_zipfile(path):
         raise ModelFormatError(f"{path}: not a demo2assembly model file: {_describe_foreign(head)}")
+    try:
+        check_npz(path, "model", max_values=limits.MAX_DATASET_VALUES)   # headers before loading
+    except InputFileError as e:
+        raise ModelFormatError(str(e)) from None
     try:
         with np.load(path, allow_pickle=False) as z:
             if "format" not in z.files or str(z["format"]) != FORMAT:
@@ -151,6 +159,11 @@ def _check_contents(path, meta, a):
         raise ModelFormatError(f"{path}: meta 'params' is not a JSON object")
     if isinstance(meta["seed"], bool) or not isinstance(meta["seed"], int):
         raise ModelFormatError(f"{path}: meta 'seed' is not an integer")
+    for key, lim in limits.MODEL_PARAMS.items():      # sizes that would run for hours
+        v = {**meta["params"], **meta.get("fitted_overrides", {})}.get(key)
+        if v is not None and not (isinstance(v, int) and not isinstance(v, bool) and lim.lo <= v <= lim.hi):
+            raise ModelFormatError(f"{path}: parameter {key} = {v!r} must be an integer in "
+                                   f"[{lim.lo:g}, {lim.hi:g}] ({lim.why})")
     values, lengths, labels, check = a["values"], a["lengths"], a["labels"], a["check"]
     if values.ndim != 2 or values.dtype.kind != "f" or values.shape[1] != len(channels):
         raise ModelFormatError(f"{path}: training values have shape {values.shape}, expected "
@@ -162,6 +175,18 @@ def _check_contents(path, meta, a):
         raise ModelFormatError(f"{path}: inconsistent array sizes")
     if len(set(labels.astype(str).tolist())) < 2:
         raise ModelFormatError(f"{path}: the training data has fewer than two classes")
+
+
+def check_demonstration_channels(path) -> dict:
+    """The model file at ``path`` was trained on the 34 demonstration channels (a model of
+    other series cannot classify a demonstration); ModelFormatError otherwise. Returns its meta."""
+    from .schema import CHANNELS
+    meta, _ = read_meta(path)
+    if meta["channels"] != list(CHANNELS):
+        raise ModelFormatError(f"{path}: trained on {len(meta['channels'])} channels "
+                               f"({', '.join(meta['channels'][:3])}, ...), demonstrations have the "
+                               f"{len(CHANNELS)} channels {CHANNELS[0]}, ..., {CHANNELS[-1]}")
+    return meta
 
 
 def describe(path) -> str:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from d2a_io.inputs import InputFileError, check_input_file
 from models import limits
 
 #: The recordings' rate (Azure Kinect, thesis): ``.ts`` files carry no time stamps.
@@ -27,8 +28,10 @@ def read_demonstration(path, max_gap=None):
     max_gap = DEFAULT_MAX_GAP if max_gap is None else max_gap
     if path.suffix not in DEMO_SUFFIXES:
         raise DemonstrationError(f"unsupported format; give one of {DEMO_SUFFIXES}", file=path)
-    if not path.is_file():
-        raise DemonstrationError("no such file", file=path)
+    try:                       # a regular file within the size limit (not a FIFO)
+        check_input_file(path, "demonstration")
+    except InputFileError as e:
+        raise DemonstrationError(e.reason, file=path) from None
     if path.suffix == ".csv":
         return read_csv(path, max_gap=max_gap)
     if path.suffix == ".npz":

@@ -89,6 +89,11 @@ CONTACT_APPROXIMATIONS = ("", "tamsi", "sap", "similar", "lagged")
 MAX_ABS_POSITION = Limit(-10.0, 10.0, "m", "a table-top recording spans a metre; beyond 10 m is a "
                                            "unit error (mm read as m) or garbage")
 
+#: Frame rate of a video container without sidecar timestamps (Hz).
+MAX_VIDEO_FPS = 1000.0     # high-speed cameras aside, more is a broken header (1e6 fps seen)
+#: Share of a video's frames the object track must cover.
+MIN_TRACK_COVERAGE = 0.5   # a track covering 5 of 189 frames is the wrong track or clock offset
+
 # --- sizes of what the readers take -------------------------------------------------------
 #: Samples of one demonstration: an hour at 120 Hz (the synthetic ones have ~200).
 MAX_SAMPLES = 120 * 3600
@@ -98,6 +103,11 @@ MAX_DATASET_VALUES = 10**8
 MAX_GRID_POINTS = 10000
 #: Kernels of a MiniRocket model (the default is 10 000, sktime's maximum useful 50 000).
 MAX_KERNELS = 100000
+#: Parameters of a stored classifier (model files): sizes that would run for hours.
+MODEL_PARAMS = {
+    "num_kernels": Limit(84, MAX_KERNELS, "", "MiniRocket: 84 is its minimum, the default 10 000"),
+    "n_estimators": Limit(1, 5000, "", "TSF trees: the default is 200"),
+}
 _MB = 1 << 20
 #: Largest file of each kind a reader takes (bytes; d2a_io.inputs.check_input_file), and why.
 MAX_FILE_BYTES = {

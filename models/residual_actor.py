@@ -12,6 +12,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from d2a_io.inputs import InputFileError, check_input_file
+
 FORMAT = "d2a-residual-actor"
 VERSION = 3                  # 3: records the observation (size, wrench, tilt, history)
 OBSERVATION_SIZE = 10
@@ -163,6 +165,10 @@ def load_actor(path, observation=None) -> ResidualActor:
     if not path.is_file():
         raise PolicyFileError(f"{path}: no such policy file")
     try:
+        check_input_file(path, "model")         # a regular file within the size limit
+    except InputFileError as e:
+        raise PolicyFileError(str(e)) from None
+    try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:      # corrupt, truncated, or not a torch file
         raise PolicyFileError(f"{path}: not a readable policy file ({type(e).__name__})") from None
@@ -210,5 +216,8 @@ def load_actor(path, observation=None) -> ResidualActor:
         actor.mu.load_state_dict(data["state_dict"])
     except (RuntimeError, KeyError, TypeError) as e:
         raise PolicyFileError(f"{path}: weights do not match the actor ({e})") from None
+    for name, w in actor.mu.state_dict().items():      # a NaN would surface mid-episode
+        if not torch.isfinite(w).all():
+            raise PolicyFileError(f"{path}: weight {name} holds NaN or infinite values")
     actor.eval()
     return actor

@@ -55,6 +55,7 @@ class Case:
     what: str           # short description (the harness's table groups by app)
     subprocess: bool = False
     needs_video: bool = False   # reads the video: needs the [video] extra (skipped without it)
+    forbidden: str = ""         # text that must not appear in the message (a file's contents)
 
     def id(self) -> str:
         return f"{self.app}: {self.what}"
@@ -269,6 +270,7 @@ def make_inputs(d: Path) -> Path:
     (d / "nonempty").mkdir()
     (d / "nonempty" / "x.csv").write_text("x\n")
     _video_inputs(d, evil)
+    _round_two_inputs(d, ds, good_npz, text, evil)
     return d
 
 
@@ -638,6 +640,7 @@ def cases() -> list:
           Case("bench_reproduce", ["--tasks", ""], "--tasks", "--tasks empty")]
     C += _unwritable("bench_reproduce", [], "--json", ".json")
     C += _extract_cases()
+    C += _round_two_cases()
     return C
 
 
@@ -695,6 +698,216 @@ def _extract_cases() -> list:
                "--object-track backwards"),
           Case("reproduce", R + ["--max-gap", "-2"], "--max-gap", "--max-gap -2"),
           Case("reproduce", ["--video", "{in}/notavideo.avi"] + R[2:], "notavideo.avi", "--video not a video", **V)]
+    return C
+
+
+# ---------------------------------------------------------------------------------------
+# round two (issue 21): values that reach the physics, files that are not files, run
+# folders, sizes, plain defects. Every case here failed on main at 8e6358a
+# (docs/hardening.md has the before/after table).
+
+SECRET = "root:x:0:0:SECRET-FIRST-LINE:/root:/bin/bash"
+
+
+def _round_two_inputs(d: Path, ds, good_npz: dict, demo_text: str, evil: bytes) -> None:
+    from classification.schema import CHANNELS
+    # task scenarios whose values reach the physics
+    peg = "scenario:\n  scene: !PegHoleScene\n    "
+    for name, body in {"r2_nan_xy": peg + "block_xy: [.nan, .nan]\n",
+                       "r2_huge_xy": peg + "block_xy: [1.0e+300, 1.0e+300]\n",
+                       "r2_far_xy": peg + "block_xy: [3.0, 0.0]\n",
+                       "r2_mass": peg + "peg_mass: 1.0e+300\n",
+                       "r2_dissipation": peg + "hunt_crossley_dissipation: .inf\n",
+                       "r2_facets": peg + "hole_facets: 100000000\n",
+                       "r2_hint": peg + "peg_resolution_hint: 1.0e-7\n",
+                       "r2_q0": "scenario:\n  robot:\n    q0: [0, -0.4, 0, -2.2, 0, 1.8, 20.0]\n",
+                       "r2_contact": "scenario:\n  plant_config:\n    contact_model: bogus\n",
+                       "r2_dt": "scenario:\n  plant_config:\n    time_step: 1.0e-7\n",
+                       "r2_gain": "scenario:\n  controller:\n    translational_stiffness: 1.0e+12\n",
+                       "r2_thresh_neg": "scenario:\n  substepper:\n    continue_threshold: -0.001\n",
+                       "r2_thresh_nan": "scenario:\n  substepper:\n    continue_threshold: .nan\n",
+                       "r2_substeps": "scenario:\n  substepper:\n    substeps_per_mm: 1.0e+9\n",
+                       "r2_tolerance": "success_tolerance: .inf\n",
+                       "r2_horizon": "horizon: 1000000000\n",
+                       "r2_dup": "horizon: 3\nhorizon: 40\n",
+                       "r2_deep": "[" * 100000 + "]" * 100000 + "\n"}.items():
+        (d / f"{name}.yaml").write_text(body)
+    (d / "r2_big.yaml").write_text("# padding\n" * 200000)                     # 2 MB
+    (d / "r2_cal_deep.yaml").write_text("xyz: " + "[" * 100000 + "]" * 100000 + "\n")
+    (d / "r2_cal_big.yaml").write_text("xyz: [0.6, 0, 0]\nrpy: [0, 0, 0]\n" + "# pad\n" * 400000)
+    (d / "r2_cal_dup.yaml").write_text("xyz: [0.6, 0, 0]\nxyz: [0.6, 0, 0]\nrpy: [0, 0, 0]\n")
+    # sweeps: a repeated value, a 1e7-point grid
+    (d / "r2_sweep_repeat.yaml").write_text("grid:\n  td3.learning_rate: [0.001, 0.001]\n")
+    (d / "r2_sweep_huge.yaml").write_text(
+        "grid:\n  td3.learning_rate: [" + ", ".join(repr(1e-4 + 1e-8 * k) for k in range(4000)) + "]\n"
+        "  td3.tau: [" + ", ".join(repr(1e-3 + 1e-7 * k) for k in range(2500)) + "]\n")
+    # demonstrations whose task parameters are out of reach: 3 m away, at 1e300
+    lines = demo_text.splitlines()
+    header = lines[0].split(",")
+    ix = header.index("obj_x")
+
+    def shifted(name, f):
+        rows = []
+        for ln in lines[1:]:
+            v = ln.split(",")
+            v[ix] = repr(f(float(v[ix])))
+            rows.append(",".join(v))
+        (d / name).write_text("\n".join([lines[0]] + rows) + "\n")
+    peg_demo = next(x for x in ds.demonstrations if x.label == "peg_in_hole")
+    from classification.io_csv_npz import demonstration_to_csv_text
+    lines = demonstration_to_csv_text(peg_demo).splitlines()
+    shifted("r2_demo_far.csv", lambda v: v + 3.0)
+    shifted("r2_demo_huge.csv", lambda v: 1e300)
+    shifted("r2_demo_x1000.csv", lambda v: v * 1000.0)
+    # files that are not files; a link to a "system file" whose first line must not be echoed
+    for name in ("r2_fifo.yaml", "r2_fifo.csv", "r2_fifo.txt", "r2_fifo.avi"):
+        os.mkfifo(d / name)
+    (d / "r2_secret.txt").write_text(SECRET + "\n" + SECRET + "\n")
+    (d / "r2_passwd.csv").symlink_to(d / "r2_secret.txt")
+    # sizes: a demonstration of more than an hour at 120 Hz; an NPZ that declares 1e10 samples
+    (d / "r2_long.csv").write_text("t," + ",".join(CHANNELS) + "\n" + "0\n" * (120 * 3600 + 10))
+    import zipfile
+    from numpy.lib import format as npy
+    with zipfile.ZipFile(d / "r2_declared.npz", "w") as z:
+        for k, v in good_npz.items():
+            if k != "values":
+                with z.open(f"{k}.npy", "w") as f:
+                    npy.write_array(f, np.asarray(v), allow_pickle=False)
+        with z.open("values.npy", "w") as f:
+            npy.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False, "shape": (10**10, 34)})
+    arrays = dict(good_npz)
+    arrays["values"] = arrays["values"] + 1e-3j
+    np.savez(d / "r2_complex.npz", **arrays)
+    # run folders whose links point out of them
+    from training.config import TrainConfig, dump_train_config, replace
+    tiny = replace(TrainConfig(), **{"td3.total_steps": 40, "td3.n_envs": 1, "td3.learning_starts": 20,
+                                     "td3.checkpoint_every": 20, "td3.buffer_size": 500, "td3.batch_size": 16,
+                                     "task.horizon": 4})
+    (d / "r2_elsewhere").mkdir()
+    for name in ("r2_linkrun", "r2_danglerun"):
+        (d / name).mkdir()
+        (d / name / "config.yaml").write_text(dump_train_config(tiny))
+    (d / "r2_linkrun" / "checkpoints").symlink_to(d / "r2_elsewhere")
+    (d / "r2_danglerun" / "progress.csv").symlink_to(d / "r2_nowhere" / "progress.csv")
+    # model files: a MiniRocket of 1e9 kernels; an actor with NaN weights
+    from classification.model_io import FORMAT, VERSION, read_meta
+    meta, arrays = read_meta(d / "model_dtw.npz")
+    meta = {**meta, "method": "minirocket", "params": {"num_kernels": 10**9}, "fitted_overrides": {}}
+    np.savez(d / "r2_kernels.npz", format=np.array(FORMAT), version=np.array(VERSION),
+             meta=np.array(json.dumps(meta)), **arrays)
+    import torch
+    from models.residual_actor import ResidualActor, save_actor
+    actor = ResidualActor((8,))
+    with torch.no_grad():
+        next(actor.mu.parameters()).fill_(float("nan"))
+    save_actor(actor, d / "r2_nanweights.pt")
+    if not have_video_extra():
+        return
+    import cv2
+    writer = cv2.VideoWriter(str(d / "r2_fast.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 1e6, (64, 48))
+    for i in range(9):
+        writer.write(np.full((48, 64, 3), 40 + 10 * i, np.uint8))
+    writer.release()
+    (d / "r2_depth8").mkdir()
+    for k in range(9):
+        cv2.imwrite(str(d / "r2_depth8" / f"{k:04d}.png"), np.full((48, 64), 100, np.uint8))
+    track_header = "t,obj_x,obj_y,obj_z,obj_qw,obj_qx,obj_qy,obj_qz"
+    (d / "r2_track_short.csv").write_text(track_header + "\n" + "\n".join(
+        f"{k / 1000.0!r},0.1,0.0,0.02,1,0,0,0" for k in range(5)) + "\n")
+    (d / "r2_track_x1000.csv").write_text(track_header + "\n" + "\n".join(
+        f"{k / 120.0!r},100.0,0.0,20.0,1,0,0,0" for k in range(-2, 50)) + "\n")
+    (d / "r2_track_huge.csv").write_text(track_header + "\n" + "\n".join(
+        f"{k / 120.0!r},1e300,0.0,0.02,1,0,0,0" for k in range(-2, 50)) + "\n")
+
+
+def _round_two_cases() -> list:
+    C = []
+    # 1. values that reach the physics (SIGSEGV, IK and solver tracebacks, or accepted on main)
+    crashy = ("r2_nan_xy", "r2_huge_xy")
+    for name, culprit in (("r2_nan_xy", "block_xy"), ("r2_huge_xy", "block_xy"), ("r2_far_xy", "out of reach"),
+                          ("r2_mass", "peg_mass"), ("r2_dissipation", "dissipation"), ("r2_facets", "hole_facets"),
+                          ("r2_hint", "peg_resolution_hint"), ("r2_q0", "q0"), ("r2_contact", "contact_model"),
+                          ("r2_dt", "time_step"), ("r2_gain", "translational_stiffness"),
+                          ("r2_thresh_neg", "continue_threshold"), ("r2_thresh_nan", "continue_threshold"),
+                          ("r2_substeps", "substeps_per_mm"), ("r2_tolerance", "success_tolerance"),
+                          ("r2_horizon", "horizon"), ("r2_dup", "duplicate key"), ("r2_deep", "nested"),
+                          ("r2_big", "larger")):
+        C.append(Case("run_task", ["peg_in_hole", "--episodes", "1", "--scenario", "{in}/%s.yaml" % name],
+                      culprit, f"--scenario {name}", subprocess=name in crashy))
+    for name in crashy:
+        C.append(Case("insert", ["--episodes", "1", "--scenario", "{in}/%s.yaml" % name], "block_xy",
+                      f"--scenario {name}", subprocess=True))
+        C.append(Case("export_diagram", ["peg_in_hole", "--out", "{out}/d.dot", "--scenario",
+                                         "{in}/%s.yaml" % name], "block_xy", f"--scenario {name}", subprocess=True))
+    C += [Case("run_task", ["peg_in_hole", "--episodes", "1", "--horizon", "1000000000"], "horizon",
+               "--horizon 1e9"),
+          Case("insert", ["--episodes", "1", "--horizon", "1000000000"], "horizon", "--horizon 1e9")]
+    M = ["--no-meshcat", "--task", "peg_in_hole", "--model", "{in}/model_dtw.npz"]
+    C += [Case("reproduce", ["{in}/r2_demo_far.csv"] + M, "out of reach", "demo hole 3 m away", subprocess=True),
+          Case("reproduce", ["{in}/r2_demo_huge.csv"] + M, "obj_x", "demo hole at 1e300", subprocess=True),
+          Case("reproduce", ["{in}/r2_demo_x1000.csv"] + M, "obj_x", "demo positions x1000", subprocess=True)]
+    # 2. files that are not regular files: refused at once, not read for a minute
+    C += [Case("run_task", ["peg_in_hole", "--scenario", "{in}/r2_fifo.yaml"], "FIFO", "--scenario a FIFO"),
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_fifo.yaml"], "FIFO",
+               "--calibration a FIFO"),
+          Case("classify", ["predict", "{in}/r2_fifo.csv", "--model", "{in}/model_dtw.npz", "--quiet"], "FIFO",
+               "predict a FIFO CSV"),
+          Case("train_residual", ["--out", "{out}/run", "--test", "--config", "{in}/r2_fifo.yaml"], "FIFO",
+               "--config a FIFO"),
+          Case("extract", ["{in}/r2_fifo.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml",
+                           "--out", "{out}/d.csv", "--quiet"], "FIFO", "VIDEO a FIFO"),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_fifo.csv", "--calibration", "{in}/cal.yaml",
+                           "--out", "{out}/d.csv", "--quiet"], "FIFO", "--object-track a FIFO"),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/r2_fifo.yaml",
+                           "--out", "{out}/d.csv", "--quiet"], "FIFO", "--calibration a FIFO"),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml",
+                           "--out", "{out}/d.csv", "--quiet", "--timestamps", "{in}/r2_fifo.txt"], "FIFO",
+               "--timestamps a FIFO"),
+          Case("classify", ["predict", "{in}/r2_passwd.csv", "--model", "{in}/model_dtw.npz", "--quiet"],
+               "r2_passwd.csv", "predict a link to a system file: its first line not echoed", forbidden="SECRET")]
+    # run folders: links pointing out of them
+    C += [Case("train_residual", ["--out", "{in}/r2_linkrun", "--resume"], "outside the run folder",
+               "--resume with checkpoints/ a link out"),
+          Case("train_residual", ["--out", "{in}/r2_danglerun", "--resume"], "broken link",
+               "--resume with a dangling progress.csv")]
+    # 3. sizes
+    C += [Case("classify", ["predict", "{in}/r2_long.csv", "--model", "{in}/model_dtw.npz", "--quiet"], "samples",
+               "predict more than an hour at 120 Hz"),
+          Case("classify", ["evaluate", "--data", "{in}/r2_declared.npz", "--quiet"], "declare",
+               "--data NPZ declaring 1e10 samples"),
+          Case("classify", ["predict", "{in}/good.csv", "--model", "{in}/r2_kernels.npz", "--quiet"], "num_kernels",
+               "--model of 1e9 kernels"),
+          Case("experiments", ["sweep", "{in}/r2_sweep_huge.yaml", "--out", "{out}/sw"], "grid",
+               "sweep grid of 1e7 points"),
+          Case("experiments", ["sweep", "{in}/r2_sweep_repeat.yaml", "--out", "{out}/sw"], "twice",
+               "sweep grid value repeated"),
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_big.yaml"], "larger",
+               "--calibration of 2.4 MB"),
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_deep.yaml"], "nested",
+               "--calibration nested 100000 deep"),
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_dup.yaml"],
+               "duplicate key", "--calibration duplicate key")]
+    # 7. plain defects
+    C += [Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--model", "{in}/model_1ch.npz"], "channels",
+               "--model of 1 channel", subprocess=True),
+          Case("classify", ["evaluate", "--data", "{in}/r2_complex.npz", "--quiet"], "complex",
+               "--data NPZ of complex values"),
+          Case("insert", ["--episodes", "1", "--policy", "residual:{in}/r2_nanweights.pt"], "r2_nanweights.pt",
+               "--policy with NaN weights")]
+    V = dict(needs_video=True)
+    O = ["--calibration", "{in}/cal.yaml", "--out", "{out}/d.csv", "--quiet"]
+    C += [Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_track_short.csv"] + O, "covers",
+               "a track covering 1 of 9 frames", **V),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_track_x1000.csv"] + O, "beyond 10 m",
+               "track positions x1000", **V),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_track_huge.csv"] + O, "beyond 10 m",
+               "track positions at 1e300", **V),
+          Case("extract", ["{in}/r2_fast.avi", "--object-track", "{in}/track.csv"] + O, "frames per second",
+               "a 1e6 fps container", **V),
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv"] + O + ["--depth", "{in}/r2_depth8"],
+               "8-bit", "8-bit depth images", **V)]
+    for c in C:
+        c.what = f"r2: {c.what}"       # ``--only r2:`` selects round two
     return C
 
 
@@ -774,7 +987,8 @@ def run_case(case: Case, inputs: Path, out: Path, root: Path = ROOT, timeout_s: 
         outcome = "other"
     elif changed or tmp_left:
         outcome = "wrote"
-    elif len(lines) != 1 or not lines[0].startswith("error: ") or case.culprit.lower() not in lines[0].lower():
+    elif len(lines) != 1 or not lines[0].startswith("error: ") or case.culprit.lower() not in lines[0].lower() \
+            or (case.forbidden and case.forbidden in err):
         outcome = "bad_message"
     else:
         outcome = "ok"

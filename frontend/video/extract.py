@@ -31,6 +31,7 @@ import numpy as np
 from classification.schema import DEFAULT_MAX_GAP, HAND_CHANNELS, Demonstration, DemonstrationWarning
 from classification.validation import validate
 from d2a_io.inputs import check_input_file, read_input_text
+from models import limits
 
 from . import require_extra
 from .align import ObjectTrack, sample_track
@@ -112,6 +113,9 @@ def read_depth_image(cv2, path, shape, unit: float) -> np.ndarray:
         image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise ValueError(f"{path}: not a readable image")
+    if image.ndim == 2 and image.dtype.itemsize < 2:
+        raise ValueError(f"{path}: an 8-bit depth image ({image.dtype}) holds 256 levels, "
+                         f"{256 * unit:.3g} m at depth_unit {unit:g} m: give the sensor's 16-bit images")
     if image.ndim != 2 or image.dtype.kind not in "ui":
         raise ValueError(f"{path}: a depth image must be single-channel integer (e.g. 16-bit PNG), "
                          f"got {image.dtype} with shape {image.shape}")
@@ -153,6 +157,9 @@ def open_inputs(video, calibration: VideoCalibration, *, timestamps=None, depth=
             cap.release()
     if not ok or frame is None:
         raise ValueError(f"{video}: not a video OpenCV can read")
+    if timestamps is None and fps > limits.MAX_VIDEO_FPS:
+        raise ValueError(f"{video}: the container says {fps:g} frames per second, more than "
+                         f"{limits.MAX_VIDEO_FPS:g}; give the frame times in a sidecar file (--timestamps)")
     h, w = frame.shape[:2]
     k = calibration.intrinsics
     if (w, h) != (k.width, k.height):
@@ -329,6 +336,9 @@ def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *
                          f"on its clock; the video's frames are at {t_video[0] + calibration.clock_offset:.3f}-"
                          f"{t_video[-1] + calibration.clock_offset:.3f} s with clock_offset "
                          f"{calibration.clock_offset:g} s)")
+    if inside.mean() < limits.MIN_TRACK_COVERAGE:
+        raise ValueError(f"{inputs.video}: the object track covers {int(inside.sum())} of {inside.size} frames, "
+                         f"less than {limits.MIN_TRACK_COVERAGE:.0%} (check clock_offset and the track's clock)")
     frames = np.flatnonzero(inside)
     t = t_video[inside] - t_video[inside][0]
     check_gaps(detected[inside], frames, t, max_gap, where=str(inputs.video))
