@@ -74,7 +74,7 @@ class DemonstrationError(ValueError):
             parts.append(f"{row_kind} {row}")
         if column is not None:      # a name from the file: shown short and escaped
             text = str(column)
-            parts.append(f"column {text[:40]!r}" + ("..." if len(text) > 40 else ""))
+            parts.append(f"column {text[:20]!r}" + ("..." if len(text) > 20 else ""))
         where = ", ".join(parts)
         super().__init__(f"{where}: {message}" if where else message)
 

@@ -706,7 +706,8 @@ def _extract_cases() -> list:
 # folders, sizes, plain defects. Every case here failed on main at 8e6358a
 # (docs/hardening.md has the before/after table).
 
-SECRET = "root:x:0:0:SECRET-FIRST-LINE:/root:/bin/bash"
+# A system file's first line: a message may show a short excerpt (20 characters), never more.
+SECRET = "root:x:0:0:root-user:SECRET-PART:/root:/bin/bash"
 
 
 def _round_two_inputs(d: Path, ds, good_npz: dict, demo_text: str, evil: bytes) -> None:
@@ -804,10 +805,14 @@ def _round_two_inputs(d: Path, ds, good_npz: dict, demo_text: str, evil: bytes) 
     if not have_video_extra():
         return
     import cv2
-    writer = cv2.VideoWriter(str(d / "r2_fast.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 1e6, (64, 48))
-    for i in range(9):
-        writer.write(np.full((48, 64, 3), 40 + 10 * i, np.uint8))
-    writer.release()
+    # a container that declares 1e6 fps: clip.avi with its AVI stream rate patched (OpenCV's
+    # writer caps AVI at 600 fps): strh dwScale = 1, dwRate = 1e6; avih 1 us per frame
+    import struct
+    data = bytearray((d / "clip.avi").read_bytes())
+    strh, avih = data.find(b"strh") + 8, data.find(b"avih") + 8
+    struct.pack_into("<II", data, strh + 20, 1, 1000000)
+    struct.pack_into("<I", data, avih, 1)
+    (d / "r2_fast.avi").write_bytes(bytes(data))
     (d / "r2_depth8").mkdir()
     for k in range(9):
         cv2.imwrite(str(d / "r2_depth8" / f"{k:04d}.png"), np.full((48, 64), 100, np.uint8))

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from classification.io_csv_npz import read_text_file
+from models import limits
 from classification.schema import OBJECT_CHANNELS, TIME_COLUMN, DemonstrationError
 
 TRACK_COLUMNS = (TIME_COLUMN,) + OBJECT_CHANNELS
@@ -108,6 +109,11 @@ def parse_object_track(text: str, *, file=None) -> ObjectTrack:
         lines.append(line)
     if len(t) < 2:
         raise error(f"{len(t)} sample(s) with a pose: at least 2 are needed")
+    far = np.flatnonzero(np.abs(np.asarray(values)[:, :3]).max(axis=1) > limits.MAX_ABS_POSITION.hi)
+    if far.size:                 # mm read as m, or garbage (models/limits.py)
+        k = int(np.argmax(np.abs(np.asarray(values)[far[0], :3])))
+        raise error(f"position {values[far[0]][k]:.4g} m: beyond {limits.MAX_ABS_POSITION.hi:g} m "
+                    f"({limits.MAX_ABS_POSITION.why})", lines[far[0]], TRACK_COLUMNS[k + 1])
     q = np.asarray(values)[:, 3:]
     zero = np.flatnonzero(np.linalg.norm(q, axis=1) < 1e-9)
     if zero.size:
