@@ -334,3 +334,83 @@ def test_sweep_values_that_print_alike_get_folders_of_their_own_and_repeats_are_
     with pytest.raises(ValueError, match="more than 10000"):
         trials(SweepSpec(base=TrainConfig(), grid={"td3.learning_rate": list(np.linspace(1e-4, 1e-2, 10**4)),
                                                    "td3.tau": [0.005, 0.01]}))
+
+
+def test_a_replay_that_cannot_be_written_comes_after_the_json(tmp_path, monkeypatch, capsys):
+    """On a full disk the (small) JSON of the finished records is attempted first; the
+    replay's failure is reported naming its file, exit 2."""
+    import errno
+
+    from pydrake.geometry import Meshcat, MeshcatVisualizer
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    import d2a_io.atomic as atomic
+    from apps.common import ResultsWriter, run_main, save_replay
+    real_fsync = atomic.os.fsync
+    names = {}
+
+    def fsync(fd):
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(".tmp") and ".r.html." in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_fsync(fd)
+    monkeypatch.setattr(atomic.os, "fsync", fsync)
+    meshcat = Meshcat()
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.001)
+    plant.Finalize()
+    vis = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    builder.Build()
+    vis.StartRecording()
+
+    def app(argv):
+        with ResultsWriter(tmp_path / "r.json") as results:
+            results.add({"episode": 0})
+            save_replay(vis, meshcat, tmp_path / "r.html")
+        names["json"] = (tmp_path / "r.json").exists()
+        return 0
+    assert run_main(app, []) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {tmp_path / 'r.html'}: No space left on device"]
+    assert json.loads((tmp_path / "r.json").read_text())["n_records"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+# ---------------------------------------------------------------------------------------
+# 7. plain defects
+
+
+def test_files_written_with_the_users_umask(tmp_path):
+    from classification.calibration import _write_json_atomic
+    old = os.umask(0o022)
+    try:
+        _write_json_atomic(tmp_path / "t.json", {"temperature": 1.5})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "t.json").stat().st_mode & 0o777 == 0o644          # not 0600
+
+
+def test_an_actor_with_nan_weights_is_refused_naming_the_file(tmp_path):
+    import torch
+
+    from models.residual_actor import PolicyFileError, ResidualActor, load_actor, save_actor
+    actor = ResidualActor((8,))
+    with torch.no_grad():
+        next(actor.mu.parameters())[0, 0] = float("nan")
+    save_actor(actor, tmp_path / "nan.pt")
+    with pytest.raises(PolicyFileError, match=r"nan\.pt: weight .* NaN"):
+        load_actor(tmp_path / "nan.pt")
+
+
+def test_a_model_of_another_channel_count_is_refused_by_the_library(tmp_path):
+    from classification.calibration import calibrated_model_file
+    from classification.model_io import ModelFormatError, save_model
+    from classification.presets import make_classifier
+    from classification.conversions import to_sktime_panel
+    rng = np.random.default_rng(0)
+    series = [rng.normal(size=(20, 1)) for _ in range(6)]
+    labels = np.array(["a", "b"] * 3)
+    clf = make_classifier("dtw", n_neighbors=1).fit(to_sktime_panel(series), labels)
+    save_model(tmp_path / "m.npz", "dtw", clf, series, labels, channels=("wrist_x",))
+    with pytest.raises(ModelFormatError, match="trained on 1 channels"):
+        calibrated_model_file(tmp_path / "m.npz")
