@@ -39,13 +39,13 @@ class InputFileError(ValueError):
 
 def excerpt(data, n: int = 40) -> str:
     """A short, escaped excerpt of ``data`` (bytes or str) for a message: at most ``n``
-    characters, non-printable ones escaped, marked when cut."""
+    characters or bytes, non-printable ones escaped (``\\x80``), ``...`` when cut."""
+    cut = len(data) > n
     if isinstance(data, (bytes, bytearray)):
-        data = bytes(data[: n * 4]).decode("utf-8", errors="backslashreplace")
-    text = str(data)
-    cut = len(text) > n
-    shown = text[:n].encode("unicode_escape").decode("ascii")
-    return repr(shown)[1:-1][: 4 * n] + ("..." if cut else "")
+        shown = repr(bytes(data[:n]))[2:-1]
+    else:
+        shown = str(data)[:n].encode("unicode_escape").decode("ascii")
+    return shown + ("..." if cut else "")
 
 
 def _kind_limit(kind: str) -> int:
@@ -130,8 +130,8 @@ def read_input_text(path, kind: str = "data", flag: str | None = None) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise InputFileError(f"{flag + ' ' if flag else ''}{path}: not UTF-8 text at byte {e.start} "
-                             f"({excerpt(data[max(0, e.start - 8):e.start + 8], 16)})") from None
+        raise InputFileError(f"{flag + ' ' if flag else ''}{path}: not a text file (not UTF-8 at byte "
+                             f"{e.start}: {excerpt(data[e.start:e.start + 8], 8)})") from None
 
 
 # ---------------------------------------------------------------------------------------
