@@ -202,17 +202,17 @@ def test_a_120_hz_track_is_sampled_at_jittered_30_hz_images():
     image time t takes k = floor((t - 0.003) * 120)."""
     rng = np.random.default_rng(7)
     t_track = 0.003 + np.arange(600) / 120.0
-    rows = [[k, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0] for k in range(600)]    # obj_x = the sample's index
+    rows = [[0.01 * k, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0] for k in range(600)]   # obj_x = index (cm)
     track = parse_object_track(_track_text(t_track, rows))
     t_img = np.arange(140) / 30.0 + 0.01 + rng.uniform(-0.002, 0.002, 140)
     values, inside = sample_track(track, t_img)
     assert inside.all()
-    np.testing.assert_array_equal(values[:, 0], np.floor((t_img - 0.003) * 120.0))
+    np.testing.assert_array_equal(np.round(values[:, 0] * 100), np.floor((t_img - 0.003) * 120.0))
     # on a sample: that sample; a microsecond before: the one before it
     assert latest_sample_indices(t_track, [t_track[10], t_track[10] - 1e-6]).tolist() == [10, 9]
     # the clock offset moves the images along the track's clock: +0.5 s is 60 samples later
     shifted, _ = sample_track(track, t_img[:40], clock_offset=0.5)
-    np.testing.assert_array_equal(shifted[:, 0], np.floor((t_img[:40] + 0.5 - 0.003) * 120.0))
+    np.testing.assert_array_equal(np.round(shifted[:, 0] * 100), np.floor((t_img[:40] + 0.5 - 0.003) * 120.0))
     # before the first sample, or more than one period after the last: outside
     _, inside = sample_track(track, [0.0, t_track[-1] + 0.5 / 120, t_track[-1] + 2 / 120])
     assert inside.tolist() == [False, True, False]
