@@ -374,7 +374,8 @@ def _one_line(text) -> str:
 
 def run_main(fn, argv=None) -> int:
     """Run ``fn(argv)`` under the convention: 0 / its return value, 2 on bad input (one line
-    ``error: ...`` on stderr), 130 on Ctrl-C. argparse's exits (``--help``: 0, usage
+    ``error: ...`` on stderr), 130 on Ctrl-C, 143 on SIGTERM (the finished records
+    written, marked interrupted, as on Ctrl-C). argparse's exits (``--help``: 0, usage
     errors: 2) become return values, so ``main(argv)`` can be called in-process."""
     previous = _install_sigterm()
     _RUN["terminated"] = False

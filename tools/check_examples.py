@@ -67,9 +67,16 @@ def readme_examples() -> list[tuple[str, str]]:
     return examples_in((ROOT / "README.md").read_text(), "README.md")
 
 
+#: Input files the examples name that a user brings (a recording, a track): not run.
+PLACEHOLDER_FILES = {"rec.mp4", "mocap.csv", "set_up.yaml", "demo.csv", "video.mp4", "video.mkv"}
+
+
 def is_template(cmd: str) -> bool:
-    """A command with placeholders: DEMO.csv, NAME, [--task NAME], a|b alternatives, ``...``."""
+    """A command with placeholders: DEMO.csv, NAME, [--task NAME], a|b alternatives, ``...``,
+    or one of :data:`PLACEHOLDER_FILES` as an input."""
     words = shlex.split(cmd)[3:]
+    if any(w in PLACEHOLDER_FILES for w in words):
+        return True
     return any("[" in w or "]" in w or "|" in w or "..." in w or re.fullmatch(r"[A-Z][A-Z_0-9]*(\.\w+)?", w)
                or re.match(r"[A-Z]{2,}[A-Z_]*\.\w+$", w) for w in words)
 
