@@ -259,7 +259,11 @@ def _loopback(address: str) -> bool:
 @pytest.mark.skipif(subprocess.run(["which", "ss"], capture_output=True).returncode != 0,
                     reason="ss (iproute2) is not installed")
 def test_every_listener_the_product_starts_is_on_loopback():
+    """The listeners that appear while Meshcat (the apps' default host) and a local Ray
+    session start; those this process held before (another test's Meshcat on a host it
+    chose) are not counted."""
     from apps.common import start_meshcat
+    before = set(_listeners(_process_tree(os.getpid())))
     meshcat = start_meshcat("localhost")
     listeners = []
     try:
@@ -274,7 +278,7 @@ def test_every_listener_the_product_starts_is_on_loopback():
                         tree |= _process_tree(int(d.name))
                 except OSError:
                     pass
-            listeners = _listeners(tree)
+            listeners = [x for x in _listeners(tree) if x not in before]
             assert os.environ.get("RAY_AUTH_MODE") == "token" and len(os.environ["RAY_AUTH_TOKEN"]) >= 32
             gcs = ray._private.worker._global_node.gcs_address
             from training.local_ray import probe_ray_head

@@ -120,18 +120,6 @@ class NutBoltScene:
             if not ok:
                 raise ValueError(f"NutBoltScene.{name} = {getattr(self, name)!r}: {why}")
         limits.check_finite(self)
-        for name in ("pitch", "bolt_diameter", "pitch_diameter", "across_flats", "nut_height",
-                     "washer_outer_diameter", "washer_thickness", "grasp_height"):
-            limits.check("NutBoltScene", name, getattr(self, name), limits.LENGTH)
-        limits.check("NutBoltScene", "nut_density", self.nut_density, limits.DENSITY)
-        limits.check("NutBoltScene", "nut_hydroelastic_modulus", self.nut_hydroelastic_modulus,
-                     limits.MODULUS)
-        limits.check("NutBoltScene", "nut_resolution_hint", self.nut_resolution_hint,
-                     limits.RESOLUTION_HINT)
-        limits.check("NutBoltScene", "point_stiffness", self.point_stiffness, limits.POINT_STIFFNESS)
-        limits.check("NutBoltScene", "friction", self.friction, limits.FRICTION)
-        limits.check("NutBoltScene", "hunt_crossley_dissipation", self.hunt_crossley_dissipation,
-                     limits.DISSIPATION)
         need(0 < self.thread_turns <= 100, "thread_turns", "must be in (0, 100] turns")
         need(len(self.bolt_xy) == 2, "bolt_xy", "must be [x, y]")
         limits.check_xy("NutBoltScene", "bolt_xy", self.bolt_xy)
@@ -144,6 +132,19 @@ class NutBoltScene:
         for name in ("running_torque", "friction_damping", "joint_damping", "friction",
                      "hunt_crossley_dissipation"):
             need(getattr(self, name) >= 0, name, "must be >= 0")
+        limits.check("NutBoltScene", "nut_density", self.nut_density, limits.DENSITY)
+        limits.check("NutBoltScene", "nut_hydroelastic_modulus", self.nut_hydroelastic_modulus,
+                     limits.MODULUS)
+        limits.check("NutBoltScene", "nut_resolution_hint", self.nut_resolution_hint,
+                     limits.RESOLUTION_HINT)
+        limits.check("NutBoltScene", "point_stiffness", self.point_stiffness, limits.POINT_STIFFNESS)
+        limits.check("NutBoltScene", "friction", self.friction, limits.FRICTION)
+        limits.check("NutBoltScene", "hunt_crossley_dissipation", self.hunt_crossley_dissipation,
+                     limits.DISSIPATION)
+        for name in ("bolt_diameter", "pitch_diameter", "across_flats", "nut_height",
+                     "washer_outer_diameter", "washer_thickness", "grasp_height"):
+            limits.check("NutBoltScene", name, getattr(self, name), limits.LENGTH)
+        need(self.pitch <= 0.01, "pitch", "must be <= 0.01 m (M64's pitch is 6 mm)")
         for name, hi in (("running_torque", 100.0), ("friction_damping", 1e6), ("joint_damping", 1e3)):
             need(getattr(self, name) <= hi, name, f"must be <= {hi:g} (N m, N m s/rad: an M20 "
                  "thread runs at 0.3 N m; larger only stiffens the solve)")
