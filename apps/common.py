@@ -71,11 +71,18 @@ import tempfile
 import threading
 from pathlib import Path
 
-from d2a_io import dumps_json, write_bytes, write_text
+from d2a_io import InputFileError, check_input_file, dumps_json, write_bytes, write_text
 
 EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143       # 128 + SIGTERM, as a shell reports a process ended by it
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread by :func:`run_main`'s handler: a
+    KeyboardInterrupt, so that everything that keeps finished work on Ctrl-C (the
+    results writer, training's checkpoint) keeps it on SIGTERM too."""
 
 
 class UsageError(Exception):
@@ -200,17 +207,21 @@ def checked(flag: str, fn, *args, **kwargs):
         raise UsageError(f"{flag}: {_one_line(e)}") from None
 
 
-def input_file(path, flag: str, suffixes=None) -> Path:
-    """An existing, readable file; UsageError naming ``flag`` otherwise."""
+def input_file(path, flag: str, suffixes=None, kind: str | None = None) -> Path:
+    """An existing, readable regular file within the size limit of its ``kind``
+    (``d2a_io.inputs.MAX_BYTES``; default: ``"yaml"`` for YAML suffixes, else ``"data"``);
+    a FIFO or a device is refused at once. UsageError naming ``flag`` otherwise."""
     p = Path(path)
-    if not p.exists():
-        raise UsageError(f"{flag} {path}: no such file")
-    if p.is_dir():
-        raise UsageError(f"{flag} {path}: is a folder, expected a file")
+    if kind is None:
+        kind = "yaml" if suffixes and set(suffixes) <= {".yaml", ".yml"} else "data"
+    if p.exists() and not p.is_dir() and suffixes and p.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {path}: expected a {'/'.join(suffixes)} file")
+    try:
+        check_input_file(p, kind, flag)
+    except InputFileError as e:
+        raise UsageError(str(e)) from None
     if suffixes and p.suffix.lower() not in suffixes:
         raise UsageError(f"{flag} {path}: expected a {'/'.join(suffixes)} file")
-    if not os.access(p, os.R_OK):
-        raise UsageError(f"{flag} {path}: not readable")
     return p
 
 
@@ -363,21 +374,43 @@ def _one_line(text) -> str:
 
 def run_main(fn, argv=None) -> int:
     """Run ``fn(argv)`` under the convention: 0 / its return value, 2 on bad input (one line
-    ``error: ...`` on stderr), 130 on Ctrl-C. argparse's exits (``--help``: 0, usage
+    ``error: ...`` on stderr), 130 on Ctrl-C, 143 on SIGTERM (the finished records
+    written, marked interrupted, as on Ctrl-C). argparse's exits (``--help``: 0, usage
     errors: 2) become return values, so ``main(argv)`` can be called in-process."""
+    previous = _install_sigterm()
+    _RUN["terminated"] = False
+    _RUN["active"] = True
+    _RUN["deferred"] = []
     try:
-        return fn(argv) or 0
+        rc = fn(argv) or 0
+        if _RUN["deferred"]:        # a replay that could not be written, after the JSON was
+            for e in _RUN["deferred"]:
+                print(f"error: {e.filename}: {_one_line(e.strerror or e)}", file=sys.stderr)
+            return EXIT_USAGE
+        if rc == EXIT_INTERRUPTED and _RUN["terminated"]:
+            rc = EXIT_TERMINATED    # the app kept its finished records and stopped, on SIGTERM
+            print("terminated (SIGTERM)", file=sys.stderr)
+        return rc
+    except Terminated:
+        print("terminated (SIGTERM): finished records written, marked interrupted", file=sys.stderr)
+        return EXIT_TERMINATED
     except SystemExit as e:
         if e.code is None or isinstance(e.code, int):
             return int(e.code or 0)
         print(f"error: {_one_line(e.code)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        if _RUN["terminated"]:
+            print("terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_TERMINATED
         print("interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except ImportError as e:
         if not is_interrupt(e):
             raise
+        if _is_terminated(e):
+            print("terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_TERMINATED
         print("interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (UsageError, ValueError) as e:  # ValueError: invalid configuration values
@@ -387,6 +420,44 @@ def run_main(fn, argv=None) -> int:
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""
         print(f"error: {where}{_one_line(e.strerror or e)}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        _RUN["active"] = False
+        _restore_sigterm(previous)
+
+
+#: run_main's state: whether an app runs under it, whether SIGTERM came, replays whose
+#: write failed (reported after the app returned, so that its JSON was attempted first).
+_RUN: dict = {"active": False, "terminated": False, "deferred": []}
+
+
+def _raise_terminated(signum, frame):
+    _RUN["terminated"] = True
+    raise Terminated()
+
+
+def _install_sigterm():
+    """SIGTERM raises :class:`Terminated` while an app runs (main thread only: a signal
+    handler cannot be set elsewhere); returns the handler to restore."""
+    import signal
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def _restore_sigterm(previous) -> None:
+    import signal
+    if previous is not None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _is_terminated(exc) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Terminated):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 # ---------------------------------------------------------------------------------------
@@ -452,6 +523,14 @@ def save_replay(visualizer, meshcat, path) -> None:
     """Stop the Meshcat recording and write it as a static HTML replay (atomically)."""
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    write_text(path, meshcat.StaticHtml())
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        write_text(path, meshcat.StaticHtml())
+    except OSError as e:
+        if not _RUN["active"]:
+            raise
+        # a full disk: the (small) JSON of the finished records is still attempted; the
+        # error is reported, naming this file, when the app returns (exit 2)
+        _RUN["deferred"].append(e if e.filename else OSError(e.errno, e.strerror, str(path)))
+        return
     print(f"replay written to {path}")

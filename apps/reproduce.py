@@ -78,14 +78,16 @@ def load_calibration(path):
         return Calibration(**DEFAULT_CALIBRATION).validate()
     import yaml
     input_file(path, "--calibration", suffixes=(".yaml", ".yml"))
+    from d2a_io.yaml_check import checked_yaml_text
     try:
-        tree = yaml.safe_load(open(path, encoding="utf-8"))
+        text = checked_yaml_text(path, where=f"--calibration {path}")
+        tree = yaml.safe_load(text)
     except (yaml.YAMLError, UnicodeDecodeError) as e:
         raise UsageError(f"--calibration {path}: not YAML ({' '.join(str(e).split())})") from None
     child = "calibration" if isinstance(tree, dict) and "calibration" in tree else None
 
     try:
-        return load(path, child_name=child)
+        return load(data=text, child_name=child)
     except (RuntimeError, ValueError, TypeError) as e:
         raise UsageError(f"--calibration {path}: {' '.join(str(e).split())}") from None
 
@@ -119,7 +121,7 @@ def check_inputs(args):
                                  ("--graphviz", args.graphviz, (".dot",))):
         prepare_output(path, flag, suffixes=suffixes)
     if args.model:
-        input_file(args.model, "--model")
+        input_file(args.model, "--model", kind="model")
     calibration = load_calibration(args.calibration)
     if video is None:
         return pipeline.read_demonstration(args.demo, max_gap=getattr(args, "max_gap", None)), calibration, None

@@ -14,6 +14,8 @@ import warnings
 
 import numpy as np
 
+from models import limits
+
 from .schema import (CHANNELS, DEFAULT_MAX_GAP, HAND_CHANNELS, OBJECT_CHANNELS, QUATERNION_TOLERANCE,
                      TIME_COLUMN, Demonstration, DemonstrationError, DemonstrationWarning, _HAND_IDX, _QUAT_IDX)
 
@@ -52,6 +54,9 @@ class _RowOf:
         return int(i) + self.offset
 
 
+_POSITION_IDX = np.array([i for i, c in enumerate(CHANNELS) if c.endswith(("_x", "_y", "_z"))])
+
+
 def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEFAULT_MAX_GAP,
              row_offset=0, row_kind="frame") -> Demonstration:
     """Check and repair one demonstration; return it with channels in canonical order.
@@ -74,7 +79,12 @@ def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEF
     missing = [c for c in CHANNELS if c not in seen]
     if missing:
         raise DemonstrationError(f"missing channel ({len(missing)} missing)", file=file, column=missing[0])
+    if np.iscomplexobj(t) or np.iscomplexobj(values):
+        raise DemonstrationError("complex values; a demonstration holds real numbers", file=file)
     t = np.asarray(t, dtype=float).reshape(-1)
+    if t.shape[0] > limits.MAX_SAMPLES:
+        raise DemonstrationError(f"{t.shape[0]} samples; at most {limits.MAX_SAMPLES} (an hour at "
+                                 "120 Hz) per demonstration", file=file)
     values = np.array(values, dtype=float, copy=True)
     if values.ndim != 2 or values.shape != (t.shape[0], len(channels)):
         raise DemonstrationError(
@@ -98,6 +108,13 @@ def validate(t, values, channels=CHANNELS, *, file=None, label=None, max_gap=DEF
     if inf.size:
         r, c = inf[0]
         raise DemonstrationError("infinite value", file=file, row=row_of(r), column=CHANNELS[c], row_kind=row_kind)
+    far = np.argwhere(np.abs(np.nan_to_num(values[:, _POSITION_IDX])) > limits.MAX_ABS_POSITION.hi)
+    if far.size:
+        r, c = far[0]
+        raise DemonstrationError(
+            f"position {values[r, _POSITION_IDX[c]]:.4g} m: beyond {limits.MAX_ABS_POSITION.hi:g} m "
+            f"({limits.MAX_ABS_POSITION.why})", file=file, row=row_of(r),
+            column=CHANNELS[_POSITION_IDX[c]], row_kind=row_kind)
     obj_nan = np.argwhere(np.isnan(values[:, len(HAND_CHANNELS):]))
     if obj_nan.size:
         r, c = obj_nan[0]
