@@ -41,14 +41,22 @@ EXAMPLE_CALIBRATION = Path(__file__).resolve().parents[2] / "models" / "calibrat
 @dataclass
 class CameraIntrinsics:
     """Pinhole intrinsics of the colour image: size (px) and K = [[fx, 0, cx], [0, fy, cy],
-    [0, 0, 1]] (px, pixel centres at integer coordinates). Lens distortion is not modelled:
-    give the intrinsics of undistorted images."""
+    [0, 0, 1]] (px, pixel centres at integer coordinates), and the lens distortion in
+    OpenCV's model: ``distortion`` = [k1, k2, p1, p2] or [k1, k2, p1, p2, k3] (unitless; empty:
+    none, the images are pinhole images). A normalised point (x, y) = (X / Z, Y / Z) is seen
+    at K (x_d, y_d, 1) with r^2 = x^2 + y^2,
+
+        x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2)
+        y_d = y (1 + k1 r^2 + k2 r^4 + k3 r^6) + p1 (r^2 + 2 y^2) + 2 p2 x y
+
+    (what ``cv2.calibrateCamera`` estimates and python -m apps.calibrate writes)."""
     width: int = 1280
     height: int = 720
     fx: float = 605.0
     fy: float = 605.0
     cx: float = 639.5
     cy: float = 359.5
+    distortion: list[float] = field(default_factory=list)
 
     def matrix(self) -> np.ndarray:
         """K (3, 3) in px."""
@@ -80,7 +88,8 @@ class VideoCalibration:
     at the same instant, t_track = t_video + clock_offset. depth_unit (m per count): the
     depth images' scale (Azure Kinect: 0.001, millimetres). depth_window (px, odd): the
     depth at a landmark is the median of the valid (non-zero) depths in this square
-    around it. detector: MediaPipe's settings.
+    around it. detector: MediaPipe's settings. reprojection_error_px: the calibration's RMS
+    reprojection error (px), where apps.calibrate measured it (a record, not used).
     """
     intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)
     X_TC: Transform = field(default_factory=_schema_camera)
@@ -89,6 +98,7 @@ class VideoCalibration:
     depth_unit: float = 0.001
     depth_window: int = 5
     detector: DetectorConfig = field(default_factory=DetectorConfig)
+    reprojection_error_px: float | None = None
 
     def validate(self) -> "VideoCalibration":
         """Raise ValueError naming the field of the first bad value; return self."""
@@ -104,6 +114,16 @@ class VideoCalibration:
         for name in ("cx", "cy"):
             if not np.isfinite(getattr(k, name)):
                 raise ValueError(f"intrinsics.{name} = {getattr(k, name)}: must be finite (px)")
+        d = list(k.distortion)
+        if len(d) not in (0, 4, 5) or not all(np.isfinite(v) for v in d):
+            raise ValueError(f"intrinsics.distortion = {d}: must be empty (none) or OpenCV's finite "
+                             "[k1, k2, p1, p2] or [k1, k2, p1, p2, k3]")
+        if d and (abs(d[0]) > 10 or abs(d[1]) > 100 or abs(d[2]) > 1 or abs(d[3]) > 1):
+            raise ValueError(f"intrinsics.distortion = {d}: not a lens's coefficients (|k1| <= 10, |k2| <= 100, "
+                             "|p1|, |p2| <= 1)")
+        e = self.reprojection_error_px
+        if e is not None and not (np.isfinite(e) and e >= 0):
+            raise ValueError(f"reprojection_error_px = {e}: must be a finite error >= 0 px")
         for name in ("X_TC", "X_TD"):
             X = getattr(self, name)
             if not X.IsDeterministic():
