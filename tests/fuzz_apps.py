@@ -643,7 +643,7 @@ def cases() -> list:
 
 def _extract_cases() -> list:
     """apps.extract, and the recording's flags of apps.reproduce."""
-    E = ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml", "--quiet"]
+    E = ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--camera-calibration", "{in}/cal.yaml", "--quiet"]
     O = E + ["--out", "{out}/demo.csv"]
     C = [Case("extract", E, "--out", "--out missing"),
          Case("extract", ["--out", "{out}/d.csv"], "VIDEO", "VIDEO missing"),
@@ -663,9 +663,11 @@ def _extract_cases() -> list:
     for name in ("fx", "unknown", "pose", "random", "syntax", "offset", "depth", "pickle"):
         argv = list(O)
         argv[4] = "{in}/cal_%s.yaml" % name
-        C.append(Case("extract", argv, f"cal_{name}", f"--calibration {name}"))
-    C += [Case("extract", O[:4] + ["{in}/nothere.yaml"] + O[5:], "--calibration", "--calibration not there"),
-          Case("extract", O[:4] + ["{in}/track.csv"] + O[5:], "--calibration", "--calibration not .yaml"),
+        C.append(Case("extract", argv, f"cal_{name}", f"--camera-calibration {name}"))
+    C += [Case("extract", O[:4] + ["{in}/nothere.yaml"] + O[5:], "--camera-calibration",
+               "--camera-calibration not there"),
+          Case("extract", O[:4] + ["{in}/track.csv"] + O[5:], "--camera-calibration",
+               "--camera-calibration not .yaml"),
           Case("extract", O + ["--timestamps", "{in}/nothere.txt"], "--timestamps", "--timestamps not there"),
           Case("extract", O + ["--depth", "{in}/nothere"], "--depth", "--depth not there"),
           Case("extract", O + ["--depth", "{in}/afile"], "--depth", "--depth a file")]

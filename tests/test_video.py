@@ -278,7 +278,7 @@ def test_a_video_without_a_hand_is_a_clear_error(tmp_path):
     cal.write_text(CALIBRATION_YAML)
     out = tmp_path / "out" / "demo.csv"
     proc = subprocess.run([sys.executable, "-m", "apps.extract", str(video), "--object-track", str(track),
-                           "--calibration", str(cal), "--out", str(out), "--quiet"],
+                           "--camera-calibration", str(cal), "--out", str(out), "--quiet"],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
@@ -326,7 +326,7 @@ def test_a_rendered_recording_goes_to_the_robot(tmp_path, capsys):
     from tools.render_hand_video import render_recording
     r = render_recording(tmp_path / "rec", "pick_and_place", seed=0)
     out, summary = tmp_path / "demo.csv", tmp_path / "extract.json"
-    assert extract.main([str(r["video"]), "--object-track", str(r["track"]), "--calibration", str(r["calibration"]),
+    assert extract.main([str(r["video"]), "--object-track", str(r["track"]), "--camera-calibration", str(r["calibration"]),
                          "--out", str(out), "--json", str(summary), "--quiet"]) == 0
     s = json.loads(summary.read_text())
     demo = read_csv(out)
@@ -388,7 +388,7 @@ def test_ctrl_c_during_extraction_exits_130_and_writes_nothing(tmp_path):
     r = render_recording(tmp_path / "rec", "pick_and_place", seed=0)
     out = tmp_path / "out" / "demo.csv"
     p = subprocess.Popen([sys.executable, "-m", "apps.extract", str(r["video"]), "--object-track", str(r["track"]),
-                          "--calibration", str(r["calibration"]), "--out", str(out), "--json", str(tmp_path / "s.json")],
+                          "--camera-calibration", str(r["calibration"]), "--out", str(out), "--json", str(tmp_path / "s.json")],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0, seen = time.monotonic(), ""
     while "frames:" not in seen and time.monotonic() - t0 < 120:

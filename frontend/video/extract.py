@@ -34,7 +34,7 @@ from classification.validation import validate
 from . import require_extra
 from .align import ObjectTrack, sample_track
 from .calibration import VideoCalibration
-from .landmarks import camera_points_from_depth, camera_points_from_hand_model, hand_channels, observation_from_result
+from .landmarks import camera_points_from_depth, camera_points_from_hand_model, observation_from_result, transform_points
 
 DEPTH_SUFFIXES = (".png", ".tif", ".tiff")
 
@@ -106,12 +106,11 @@ def list_depth_images(folder) -> list:
     return files
 
 
-def read_depth_image(cv2, path, shape, unit: float) -> np.ndarray:
-    """(H, W) depth (m) of one single-channel integer depth image (counts * ``unit``; 0 is
-    no return). ValueError naming the file when it is unreadable, not single-channel
-    integer, or not of ``shape`` (H, W)."""
-    with _quiet_native_stderr():
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+def read_depth_counts(cv2, path, shape) -> np.ndarray:
+    """(H, W) the integer counts of one single-channel depth image as stored (0 is no
+    return; :func:`read_depth_image` for metres). ValueError naming the file when it is
+    unreadable, not single-channel integer, or not of ``shape`` (H, W)."""
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise ValueError(f"{path}: not a readable image")
     if image.ndim != 2 or image.dtype.kind not in "ui":
@@ -120,23 +119,43 @@ def read_depth_image(cv2, path, shape, unit: float) -> np.ndarray:
     if image.shape != tuple(shape):
         raise ValueError(f"{path}: {image.shape[1]}x{image.shape[0]} px, the video is {shape[1]}x{shape[0]} "
                          "(the depth must be aligned to the colour image)")
-    return image.astype(float) * unit
+    return image
+
+
+def read_depth_image(cv2, path, shape, unit: float) -> np.ndarray:
+    """(H, W) depth (m) of one single-channel integer depth image (counts * ``unit``; 0 is
+    no return); errors as :func:`read_depth_counts`."""
+    with _quiet_native_stderr():
+        return read_depth_counts(cv2, path, shape).astype(float) * unit
 
 
 @dataclass
 class Inputs:
     """The checked inputs: the video (its size and frame count from the container),
-    the timestamps of a sidecar file (or None: the container's), the depth images (or None)."""
-    video: Path
+    the timestamps of a sidecar file (or None: the container's), the depth images (or None).
+    A stream (``stream``: a live camera, or any source read as one) keeps its capture open
+    with the first frame already read (``capture``, ``first_frame``), has no frame count
+    (``n_frames`` 0) and stops after ``max_frames`` frames (None: at its end)."""
+    video: Path | str | int
     width: int
     height: int
     n_frames: int
     fps: float
     timestamps: np.ndarray | None = None
     depth_files: list | None = None
+    stream: bool = False
+    capture: object = None
+    first_frame: np.ndarray | None = None
+    max_frames: int | None = None
+
+    def release(self):
+        """Close a stream's capture (files are opened by :func:`extract` itself)."""
+        if self.capture is not None:
+            self.capture.release()
+            self.capture = None
 
 
-def open_inputs(video, calibration: VideoCalibration, *, timestamps=None, depth=None) -> Inputs:
+def open_inputs(video, calibration: VideoCalibration, *, timestamps=None, depth=None, max_frames=None) -> Inputs:
     """Check everything about the video side before any frame is processed: the video opens
     and its first frame decodes, its size is the calibration's, the sidecar timestamps and
     the depth images (first one read) agree with it. ValueError naming the file.
@@ -170,7 +189,36 @@ def open_inputs(video, calibration: VideoCalibration, *, timestamps=None, depth=
         if n > 0 and len(files) != n:
             raise ValueError(f"{depth}: {len(files)} depth images, the video has {n} frames")
         read_depth_image(cv2, files[0], (h, w), calibration.depth_unit)
-    return Inputs(video=video, width=w, height=h, n_frames=n, fps=fps, timestamps=t, depth_files=files)
+    return Inputs(video=video, width=w, height=h, n_frames=n, fps=fps, timestamps=t, depth_files=files,
+                  max_frames=max_frames)
+
+
+def open_stream(source, calibration: VideoCalibration, *, max_frames=None) -> Inputs:
+    """Open a live source through OpenCV (``source``: a camera index, or anything
+    ``cv2.VideoCapture`` opens: a device path, a URL, a video file read as a stream) and read
+    its first frame; ValueError when it cannot be opened, gives no frame, or gives frames
+    of another size than the calibration's. The capture stays open: :func:`extract` reads
+    it to its end or ``max_frames``, then releases it.
+
+    A stream's frames are timestamped by the capture (``CAP_PROP_POS_MSEC``: a camera
+    driver's buffer time, a file's container time) where it gives increasing times, else by
+    their arrival (the monotonic clock when each frame was read)."""
+    cv2, _ = require_extra()
+    name = f"camera {source}" if isinstance(source, int) else str(source)
+    with _quiet_native_stderr():
+        cap = cv2.VideoCapture(source)
+        ok = cap.isOpened()
+        ok, frame = cap.read() if ok else (False, None)
+    if not ok or frame is None:
+        cap.release()
+        raise ValueError(f"{name}: OpenCV cannot open it or read a frame from it")
+    h, w = frame.shape[:2]
+    k = calibration.intrinsics
+    if (w, h) != (k.width, k.height):
+        cap.release()
+        raise ValueError(f"{name}: {w}x{h} px, the calibration's intrinsics are for {k.width}x{k.height}")
+    return Inputs(video=source, width=w, height=h, n_frames=0, fps=float(cap.get(cv2.CAP_PROP_FPS)),
+                  stream=True, capture=cap, first_frame=frame, max_frames=max_frames)
 
 
 class HandDetector:
@@ -203,7 +251,10 @@ class HandDetector:
 class Extraction:
     """The demonstration and how it was made: per video frame whether the hand was found,
     whether the frame lies inside the object track, and the time spent on it (ms: decoding,
-    detection and conversion; ``detect_ms``: MediaPipe alone)."""
+    detection and conversion; ``detect_ms``: MediaPipe alone); the clock offset used (s) and
+    its estimate (:class:`~.clock.OffsetEstimate`, or None: the calibration's); every frame's
+    time (s, video clock) and landmarks 0-8 in the table frame (``hand_T`` (n, 9, 3) m, NaN
+    without a hand)."""
     demonstration: Demonstration
     detected: np.ndarray
     inside: np.ndarray
@@ -212,6 +263,10 @@ class Extraction:
     timestamps: str = "container"
     depth: bool = False
     filled_values: int = 0
+    clock_offset: float = 0.0
+    offset_estimate: object = None
+    t_video: np.ndarray | None = None
+    hand_T: np.ndarray | None = None
 
     def summary(self) -> dict:
         """JSON-able figures: frames, the share with a detected hand, per-frame times."""
@@ -228,7 +283,9 @@ class Extraction:
             frame_ms_mean=float(ms.mean()), frame_ms_median=float(np.median(ms)),
             frame_ms_p95=float(np.percentile(ms, 95)), detect_ms_mean=float(self.detect_ms.mean()),
             duration_s=float(self.demonstration.duration), timestamps=self.timestamps,
-            depth=self.depth)
+            depth=self.depth, clock_offset_s=float(self.clock_offset),
+            clock_offset_source="estimated" if self.offset_estimate is not None else "calibration",
+            clock_offset_estimate=None if self.offset_estimate is None else self.offset_estimate.summary())
 
 
 def _runs(mask) -> list:
@@ -254,92 +311,134 @@ def check_gaps(detected, frames, t, max_gap: int, where="video"):
                          "that gap filling bridges (--max-gap)")
 
 
+def _frames(cv2, inputs: Inputs):
+    """Yield ``(frame, t_capture, t_arrival)`` (BGR, s, s) of every frame of ``inputs``: a file
+    opened here, or a stream's open capture (its first frame already read)."""
+    if inputs.stream:
+        cap, first = inputs.capture, inputs.first_frame
+    else:
+        cap, first = cv2.VideoCapture(str(inputs.video)), None
+    n = 0
+    try:
+        if first is not None:
+            yield first, cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, time.monotonic()
+            n = 1
+        while inputs.max_frames is None or n < inputs.max_frames:
+            ok, frame = cap.read()
+            if not ok:
+                break
+            yield frame, cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0, time.monotonic()
+            n += 1
+    finally:
+        cap.release()
+        if inputs.stream:
+            inputs.capture = None
+
+
 def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *,
-            max_gap: int = DEFAULT_MAX_GAP, progress=None) -> Extraction:
+            max_gap: int = DEFAULT_MAX_GAP, progress=None, estimate_offset: bool = False,
+            offset_options: dict | None = None) -> Extraction:
     """Run the pipeline over every frame of ``inputs`` (see the module's docstring).
 
     ``progress``: a callable ``progress(total=..., file=...)`` returning a tqdm-like bar
     (``update``, ``close``; ``file``: the standard error stream to draw on, since what native
-    code writes to it is silenced meanwhile), or None. ValueError for long gaps, no hand, timestamps that do not increase
-    or disagree with the frames, and frames outside the track only."""
+    code writes to it is silenced meanwhile), or None. ``estimate_offset``: estimate the
+    clock offset from the hand's and the object's motions (:mod:`.clock`, keywords
+    ``offset_options``) instead of taking the calibration's. ValueError for long gaps, no
+    hand, timestamps that do not increase or disagree with the frames, frames outside the
+    track only, and motions that do not correlate (:class:`~.clock.NoCorrelation`)."""
     cv2, _ = require_extra()
     k = calibration.intrinsics
     X_TC = calibration.X_TC_matrix().GetAsMatrix4()
     X_DT = calibration.X_DT_matrix().GetAsMatrix4()
-    hands, t_container, frame_ms, detect_ms = [], [], [], []
-    cap = cv2.VideoCapture(str(inputs.video))
-    try:
-        with _quiet_native_stderr() as stderr, HandDetector(calibration.detector) as detector:
-            bar = progress(total=inputs.n_frames or None, file=stderr or sys.stderr) if progress else None
-            try:
-                while True:
-                    t0 = time.perf_counter()
-                    ok, frame = cap.read()
-                    if not ok:
-                        break
-                    i = len(hands)
-                    if frame.shape[:2] != (k.height, k.width):
-                        raise ValueError(f"{inputs.video}, frame {i}: {frame.shape[1]}x{frame.shape[0]} px, "
-                                         f"expected {k.width}x{k.height}")
-                    t_container.append(cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
-                    rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
-                    t1 = time.perf_counter()
-                    observation = detector.detect(rgb)
-                    detect_ms.append((time.perf_counter() - t1) * 1e3)
-                    if observation is None:
-                        hands.append(np.full(len(HAND_CHANNELS), np.nan))
+    where = f"camera {inputs.video}" if isinstance(inputs.video, int) else str(inputs.video)
+    hands_T, t_container, t_arrival, frame_ms, detect_ms = [], [], [], [], []
+    nan_hand = np.full((len(HAND_CHANNELS) // 3, 3), np.nan)
+    with _quiet_native_stderr() as stderr, HandDetector(calibration.detector) as detector:
+        total = inputs.n_frames or inputs.max_frames or None
+        bar = progress(total=total, file=stderr or sys.stderr) if progress else None
+        frames = _frames(cv2, inputs)
+        try:
+            while True:
+                t0 = time.perf_counter()
+                item = next(frames, None)
+                if item is None:
+                    break
+                frame, t_cap, t_arr = item
+                i = len(hands_T)
+                if frame.shape[:2] != (k.height, k.width):
+                    raise ValueError(f"{where}, frame {i}: {frame.shape[1]}x{frame.shape[0]} px, "
+                                     f"expected {k.width}x{k.height}")
+                t_container.append(t_cap)
+                t_arrival.append(t_arr)
+                rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+                t1 = time.perf_counter()
+                observation = detector.detect(rgb)
+                detect_ms.append((time.perf_counter() - t1) * 1e3)
+                if observation is None:
+                    hands_T.append(nan_hand)
+                else:
+                    if inputs.depth_files is not None:
+                        if i >= len(inputs.depth_files):
+                            raise ValueError(f"{where}: more frames than the {len(inputs.depth_files)} depth images")
+                        counts = read_depth_counts(cv2, inputs.depth_files[i], (k.height, k.width))
+                        p_C = camera_points_from_depth(observation, counts, k, calibration.depth_window,
+                                                       unit=calibration.depth_unit)
                     else:
-                        if inputs.depth_files is not None:
-                            if i >= len(inputs.depth_files):
-                                raise ValueError(f"{inputs.video}: more frames than the "
-                                                 f"{len(inputs.depth_files)} depth images")
-                            depth_m = read_depth_image(cv2, inputs.depth_files[i], (k.height, k.width),
-                                                       calibration.depth_unit)
-                            p_C = camera_points_from_depth(observation, depth_m, k, calibration.depth_window)
-                        else:
-                            p_C = camera_points_from_hand_model(observation, k)
-                        hands.append(hand_channels(p_C, X_TC, X_DT))
-                    frame_ms.append((time.perf_counter() - t0) * 1e3)
-                    if bar is not None:
-                        bar.update(1)
-            finally:
+                        p_C = camera_points_from_hand_model(observation, k)
+                    hands_T.append(transform_points(X_TC, p_C))
+                frame_ms.append((time.perf_counter() - t0) * 1e3)
                 if bar is not None:
-                    bar.close()
-    finally:
-        cap.release()
-    n = len(hands)
+                    bar.update(1)
+        finally:
+            frames.close()
+            if bar is not None:
+                bar.close()
+    n = len(hands_T)
     if n < 2:
-        raise ValueError(f"{inputs.video}: {n} frame(s) decoded, at least 2 are needed")
+        raise ValueError(f"{where}: {n} frame(s) decoded, at least 2 are needed")
     if inputs.depth_files is not None and len(inputs.depth_files) != n:
-        raise ValueError(f"{inputs.video}: {n} frames decoded, but {len(inputs.depth_files)} depth images")
+        raise ValueError(f"{where}: {n} frames decoded, but {len(inputs.depth_files)} depth images")
     if inputs.timestamps is not None:
         if len(inputs.timestamps) != n:
-            raise ValueError(f"{inputs.video}: {n} frames decoded, but {len(inputs.timestamps)} sidecar timestamps")
+            raise ValueError(f"{where}: {n} frames decoded, but {len(inputs.timestamps)} sidecar timestamps")
         t_video, source = inputs.timestamps, "sidecar"
     else:
         t_video, source = np.asarray(t_container), "container"
         back = np.flatnonzero(np.diff(t_video) <= 0)
-        if back.size:
-            raise ValueError(f"{inputs.video}: the container's timestamps do not increase at frame {back[0] + 1} "
+        if back.size and inputs.stream:   # a camera whose driver gives no buffer times
+            t_video, source = np.asarray(t_arrival) - t_arrival[0], "arrival"
+        elif back.size:
+            raise ValueError(f"{where}: the container's timestamps do not increase at frame {back[0] + 1} "
                              f"({t_video[back[0] + 1]:.4f} s after {t_video[back[0]]:.4f} s); "
                              "give them in a sidecar file (--timestamps)")
-    hands = np.asarray(hands)
-    detected = ~np.isnan(hands).all(axis=1)
-    objects, inside = sample_track(track, t_video, calibration.clock_offset)
+    p_T = np.asarray(hands_T)                                  # (n, 9, 3) table frame
+    detected = ~np.isnan(p_T).all(axis=(1, 2))
+    clock_offset, estimate = calibration.clock_offset, None
+    if estimate_offset:
+        from .clock import estimate_clock_offset
+        if not detected.any():
+            check_gaps(detected, np.arange(n), t_video, max_gap, where=where)
+        # the wrist: of the landmarks the one that moves most rigidly with a grasped object
+        # (the fingers flex), and the steadiest in MediaPipe's output
+        estimate = estimate_clock_offset(t_video, p_T[:, 0], track.t, track.values[:, :3], **(offset_options or {}))
+        clock_offset = estimate.offset_s
+    hands = np.stack([transform_points(X_DT, p).reshape(-1) for p in p_T])
+    objects, inside = sample_track(track, t_video, clock_offset)
     if not inside.any():
-        raise ValueError(f"{inputs.video}: no frame lies within the object track ({track.t[0]:.3f}-{track.t[-1]:.3f} s "
-                         f"on its clock; the video's frames are at {t_video[0] + calibration.clock_offset:.3f}-"
-                         f"{t_video[-1] + calibration.clock_offset:.3f} s with clock_offset "
-                         f"{calibration.clock_offset:g} s)")
-    frames = np.flatnonzero(inside)
+        raise ValueError(f"{where}: no frame lies within the object track ({track.t[0]:.3f}-{track.t[-1]:.3f} s "
+                         f"on its clock; the video's frames are at {t_video[0] + clock_offset:.3f}-"
+                         f"{t_video[-1] + clock_offset:.3f} s with clock_offset {clock_offset:g} s)")
+    frames_in = np.flatnonzero(inside)
     t = t_video[inside] - t_video[inside][0]
-    check_gaps(detected[inside], frames, t, max_gap, where=str(inputs.video))
+    check_gaps(detected[inside], frames_in, t, max_gap, where=where)
     values = np.concatenate([hands[inside], objects[inside]], axis=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DemonstrationWarning)   # the repairs are counted below
-        demo = validate(t, values, file=inputs.video, max_gap=max_gap, row_offset=int(frames[0]))
-    demo.source = str(inputs.video)
+        demo = validate(t, values, file=where, max_gap=max_gap, row_offset=int(frames_in[0]))
+    demo.source = where
     filled = int(np.isnan(values[:, :len(HAND_CHANNELS)]).sum())
     return Extraction(demonstration=demo, detected=detected, inside=inside, frame_ms=np.asarray(frame_ms),
                       detect_ms=np.asarray(detect_ms), timestamps=source,
-                      depth=inputs.depth_files is not None, filled_values=filled)
+                      depth=inputs.depth_files is not None, filled_values=filled, clock_offset=clock_offset,
+                      offset_estimate=estimate, t_video=t_video, hand_T=p_T)

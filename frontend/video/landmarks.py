@@ -81,6 +81,56 @@ def pixels(image_landmarks, intrinsics) -> np.ndarray:
     return np.stack([a[:, 0] * intrinsics.width - 0.5, a[:, 1] * intrinsics.height - 0.5], axis=1)
 
 
+def distortion_of(intrinsics) -> np.ndarray:
+    """(5,) OpenCV's k1, k2, p1, p2, k3 of ``intrinsics.distortion`` (zeros where it has
+    none, or fewer)."""
+    d = np.zeros(5)
+    given = np.asarray(getattr(intrinsics, "distortion", ()) or (), dtype=float)
+    d[:len(given)] = given[:5]
+    return d
+
+
+def undistort_pixels(uv, intrinsics, iterations: int = 50, tol: float = 1e-12) -> np.ndarray:
+    """(n, 2) the pinhole pixels (px) of pixels ``uv`` (n, 2) seen through the lens's distortion
+    (:class:`~.calibration.CameraIntrinsics`: OpenCV's model; none: ``uv`` unchanged). The
+    normalised point (x, y) whose distortion is the observed (x_d, y_d) is found by Newton's
+    method from (x_d, y_d), the Jacobian of the model by hand, until a step is below ``tol``;
+    NaN where it does not converge (a pixel beyond the lens model's reach)."""
+    uv = np.asarray(uv, dtype=float)
+    k1, k2, p1, p2, k3 = distortion_of(intrinsics)
+    if not np.any([k1, k2, p1, p2, k3]):
+        return uv.copy()
+    xd = (uv[:, 0] - intrinsics.cx) / intrinsics.fx
+    yd = (uv[:, 1] - intrinsics.cy) / intrinsics.fy
+    x, y = xd.copy(), yd.copy()
+    done = ~(np.isfinite(x) & np.isfinite(y))
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2)           # d radial / d r^2
+        fx = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) - xd
+        fy = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y - yd
+        a = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x      # d x_d / d x
+        b = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y               # d x_d / d y = d y_d / d x
+        d = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x      # d y_d / d y
+        det = a * d - b * b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sx = (d * fx - b * fy) / det
+            sy = (a * fy - b * fx) / det
+        sx[done], sy[done] = 0.0, 0.0
+        x, y = x - sx, y - sy
+        done |= np.hypot(sx, sy) < tol
+        if done.all():
+            break
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    residual = np.hypot(x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) - xd,
+                        y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y - yd)
+    bad = ~(residual < 1e-9)
+    x[bad], y[bad] = np.nan, np.nan
+    return np.stack([x * intrinsics.fx + intrinsics.cx, y * intrinsics.fy + intrinsics.cy], axis=1)
+
+
 def back_project(uv, z, intrinsics) -> np.ndarray:
     """(n, 3) p_C (m) of pixels ``uv`` (n, 2) at depths ``z`` (n,) along the optical axis
     (m): p_C = z [(u - cx) / fx, (v - cy) / fy, 1]."""
@@ -90,12 +140,13 @@ def back_project(uv, z, intrinsics) -> np.ndarray:
                      (uv[:, 1] - intrinsics.cy) / intrinsics.fy * z, z], axis=1)
 
 
-def depth_at(depth_m, uv, window: int) -> np.ndarray:
-    """(n,) depth (m) at pixels ``uv``: the median of the finite, positive values of
-    ``depth_m`` (H, W, metres along the optical axis) in the ``window`` x ``window`` square
-    centred on the nearest pixel; NaN where there is none (outside the image, no return)."""
-    depth_m = np.asarray(depth_m, dtype=float)
-    h, w = depth_m.shape
+def depth_at(depth, uv, window: int, unit: float = 1.0) -> np.ndarray:
+    """(n,) depth (m) at pixels ``uv``: the median of the finite, positive values of ``depth``
+    (H, W: metres along the optical axis, or integer counts of ``unit`` m, as a depth camera
+    writes them: only the windows are converted) in the ``window`` x ``window`` square centred
+    on the nearest pixel; NaN where there is none (outside the image, no return)."""
+    depth = np.asarray(depth)
+    h, w = depth.shape
     r = window // 2
     out = np.full(len(uv), np.nan)
     for i, (u, v) in enumerate(np.asarray(uv, dtype=float)):
@@ -104,19 +155,22 @@ def depth_at(depth_m, uv, window: int) -> np.ndarray:
         col, row = int(np.floor(u + 0.5)), int(np.floor(v + 0.5))  # the nearest pixel centre
         if not (0 <= col < w and 0 <= row < h):
             continue
-        patch = depth_m[max(0, row - r):row + r + 1, max(0, col - r):col + r + 1]
+        patch = depth[max(0, row - r):row + r + 1, max(0, col - r):col + r + 1].astype(float)
         good = patch[np.isfinite(patch) & (patch > 0)]
         if good.size:
-            out[i] = float(np.median(good))
+            out[i] = float(np.median(good)) * unit
     return out
 
 
 def camera_points_from_depth(observation: HandObservation, depth_m, intrinsics, window: int = 5,
-                             kept=KEPT_LANDMARKS) -> np.ndarray:
-    """(len(kept), 3) p_C (m) of the kept landmarks from an aligned depth image (H, W, m);
-    rows without a valid depth are NaN."""
+                             kept=KEPT_LANDMARKS, unit: float = 1.0) -> np.ndarray:
+    """(len(kept), 3) p_C (m) of the kept landmarks from an aligned depth image (H, W, m; or
+    integer counts with ``unit``, see :func:`depth_at`): the depth is read where the landmark
+    is seen, the ray is that of its undistorted pixel (:func:`undistort_pixels`); rows
+    without a valid depth are NaN."""
     uv = pixels(observation.image[list(kept)], intrinsics)
-    return back_project(uv, depth_at(depth_m, uv, window), intrinsics)
+    z = depth_at(depth_m, uv, window, unit)
+    return back_project(undistort_pixels(uv, intrinsics), z, intrinsics)
 
 
 def hand_centre_from_hand_model(observation: HandObservation, intrinsics) -> np.ndarray:
@@ -127,11 +181,14 @@ def hand_centre_from_hand_model(observation: HandObservation, intrinsics) -> np.
         fx t_x - (u_i - cx) t_z = (u_i - cx) w_iz - fx w_ix
         fy t_y - (v_i - cy) t_z = (v_i - cy) w_iz - fy w_iy
 
-    solved in the least-squares sense. ValueError without world landmarks."""
+    solved in the least-squares sense, (u_i, v_i) the undistorted pixels. ValueError without
+    world landmarks."""
     if observation.world is None:
         raise ValueError("MediaPipe returned no world landmarks: a depth image is needed")
-    uv = pixels(observation.image, intrinsics)
+    uv = undistort_pixels(pixels(observation.image, intrinsics), intrinsics)
     w = np.asarray(observation.world, dtype=float)
+    seen = np.isfinite(uv).all(axis=1)
+    uv, w = uv[seen], w[seen]
     du, dv = uv[:, 0] - intrinsics.cx, uv[:, 1] - intrinsics.cy
     n = len(w)
     A = np.zeros((2 * n, 3))
@@ -151,7 +208,7 @@ def camera_points_from_hand_model(observation: HandObservation, intrinsics, kept
     z = t[2] + observation.world[kept, 2]
     if not np.all(np.isfinite(z)) or np.any(z <= 0):
         return np.full((len(kept), 3), np.nan)
-    return back_project(pixels(observation.image[kept], intrinsics), z, intrinsics)
+    return back_project(undistort_pixels(pixels(observation.image[kept], intrinsics), intrinsics), z, intrinsics)
 
 
 def transform_points(X_AB, p_B) -> np.ndarray:
