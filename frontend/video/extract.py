@@ -335,22 +335,14 @@ def _frames(cv2, inputs: Inputs):
             inputs.capture = None
 
 
-def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *,
-            max_gap: int = DEFAULT_MAX_GAP, progress=None, estimate_offset: bool = False,
-            offset_options: dict | None = None) -> Extraction:
-    """Run the pipeline over every frame of ``inputs`` (see the module's docstring).
-
-    ``progress``: a callable ``progress(total=..., file=...)`` returning a tqdm-like bar
-    (``update``, ``close``; ``file``: the standard error stream to draw on, since what native
-    code writes to it is silenced meanwhile), or None. ``estimate_offset``: estimate the
-    clock offset from the hand's and the object's motions (:mod:`.clock`, keywords
-    ``offset_options``) instead of taking the calibration's. ValueError for long gaps, no
-    hand, timestamps that do not increase or disagree with the frames, frames outside the
-    track only, and motions that do not correlate (:class:`~.clock.NoCorrelation`)."""
+def process_frames(inputs: Inputs, calibration: VideoCalibration, *, progress=None):
+    """The per-frame half of :func:`extract`: decode, MediaPipe, landmarks 0-8 in the table
+    frame. Returns ``(hand_T, t_container, t_arrival, frame_ms, detect_ms)``: per frame the
+    (9, 3) landmarks (m, NaN without a hand), the capture's time and the arrival time (s),
+    the time spent on the frame and in MediaPipe (ms)."""
     cv2, _ = require_extra()
     k = calibration.intrinsics
     X_TC = calibration.X_TC_matrix().GetAsMatrix4()
-    X_DT = calibration.X_DT_matrix().GetAsMatrix4()
     where = f"camera {inputs.video}" if isinstance(inputs.video, int) else str(inputs.video)
     hands_T, t_container, t_arrival, frame_ms, detect_ms = [], [], [], [], []
     nan_hand = np.full((len(HAND_CHANNELS) // 3, 3), np.nan)
@@ -394,6 +386,25 @@ def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *
             frames.close()
             if bar is not None:
                 bar.close()
+    return hands_T, t_container, t_arrival, frame_ms, detect_ms
+
+
+def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *,
+            max_gap: int = DEFAULT_MAX_GAP, progress=None, estimate_offset: bool = False,
+            offset_options: dict | None = None) -> Extraction:
+    """Run the pipeline over every frame of ``inputs`` (see the module's docstring).
+
+    ``progress``: a callable ``progress(total=..., file=...)`` returning a tqdm-like bar
+    (``update``, ``close``; ``file``: the standard error stream to draw on, since what native
+    code writes to it is silenced meanwhile), or None. ``estimate_offset``: estimate the
+    clock offset from the hand's and the object's motions (:mod:`.clock`, keywords
+    ``offset_options``) instead of taking the calibration's. ValueError for long gaps, no
+    hand, timestamps that do not increase or disagree with the frames, frames outside the
+    track only, and motions that do not correlate (:class:`~.clock.NoCorrelation`)."""
+    cv2, _ = require_extra()
+    X_DT = calibration.X_DT_matrix().GetAsMatrix4()
+    where = f"camera {inputs.video}" if isinstance(inputs.video, int) else str(inputs.video)
+    hands_T, t_container, t_arrival, frame_ms, detect_ms = process_frames(inputs, calibration, progress=progress)
     n = len(hands_T)
     if n < 2:
         raise ValueError(f"{where}: {n} frame(s) decoded, at least 2 are needed")
@@ -442,3 +453,29 @@ def extract(inputs: Inputs, track: ObjectTrack, calibration: VideoCalibration, *
                       detect_ms=np.asarray(detect_ms), timestamps=source,
                       depth=inputs.depth_files is not None, filled_values=filled, clock_offset=clock_offset,
                       offset_estimate=estimate, t_video=t_video, hand_T=p_T)
+
+
+def benchmark(inputs: Inputs, calibration: VideoCalibration) -> dict:
+    """Figures of the per-frame pipeline on ``inputs`` (no track needed; apps.bench_video):
+    detection share, ms per frame, and the hand's size, the wrist-to-index-knuckle distance
+    (landmarks 0 and 5, m): median, spread (interquartile range / median) and median relative
+    change from one frame with a hand to the next."""
+    try:
+        hand_T, _, _, frame_ms, detect_ms = process_frames(inputs, calibration)
+    finally:
+        inputs.release()
+    p = np.asarray(hand_T)
+    detected = ~np.isnan(p).all(axis=(1, 2))
+    size = np.linalg.norm(p[:, 5] - p[:, 0], axis=1)
+    size = size[detected & np.isfinite(size)]
+    ms, det = np.asarray(frame_ms), np.asarray(detect_ms)
+    median = float(np.median(size)) if size.size else None
+    q1, q3 = np.percentile(size, [25, 75]) if size.size else (np.nan, np.nan)
+    step = np.abs(np.diff(size)) / size[:-1] if size.size > 1 else np.array([np.nan])
+    return dict(frames=int(len(p)), width=inputs.width, height=inputs.height, depth=inputs.depth_files is not None,
+                frames_with_hand=int(detected.sum()), detection_share=float(detected.mean()),
+                frame_ms_mean=float(ms.mean()), frame_ms_median=float(np.median(ms)),
+                frame_ms_p95=float(np.percentile(ms, 95)), detect_ms_mean=float(det.mean()),
+                hand_size_m_median=median, hand_size_m_q1=float(q1), hand_size_m_q3=float(q3),
+                hand_size_spread=float((q3 - q1) / median) if median else None,
+                hand_size_step_median=float(np.median(step)))
