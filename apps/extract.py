@@ -64,7 +64,7 @@ def add_video_arguments(p, *, video_positional: bool, calibration_flag: str = "-
     else:
         p.add_argument("--video", metavar="VIDEO", help="a colour video of the demonstration instead of DEMO "
                        "(with --object-track; needs the [video] extra)")
-    p.add_argument("--object-track", metavar="MOCAP.csv", required=video_positional,
+    p.add_argument("--object-track", metavar="MOCAP.csv",
                    help="the object's motion-capture track (t, obj_x..obj_qz; s, m, table frame)")
     p.add_argument(calibration_flag, dest="camera_calibration", metavar="FILE.yaml",
                    help="the camera's calibration: intrinsics, pose in the table frame, clock offset "

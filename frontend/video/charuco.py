@@ -91,8 +91,9 @@ def make_board(cv2, spec: BoardSpec):
     small for the board's markers."""
     spec.validate()
     if spec.dictionary not in dictionary_names(cv2):
-        raise ValueError(f"dictionary {spec.dictionary!r}: not one of OpenCV's "
-                         f"({', '.join(n for n in dictionary_names(cv2) if 'APRIL' not in n)[:200]}, ...)")
+        raise ValueError(f"dictionary {spec.dictionary!r}: not one of OpenCV's {len(dictionary_names(cv2))} "
+                         "cv2.aruco.DICT_* names (e.g. DICT_4X4_50, DICT_5X5_100, DICT_6X6_250, "
+                         "DICT_ARUCO_ORIGINAL, DICT_APRILTAG_36h11)")
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, spec.dictionary))
     size = dictionary.bytesList.shape[0]
     if spec.n_markers > size:
