@@ -144,21 +144,35 @@ def depth_at(depth, uv, window: int, unit: float = 1.0) -> np.ndarray:
     """(n,) depth (m) at pixels ``uv``: the median of the finite, positive values of ``depth``
     (H, W: metres along the optical axis, or integer counts of ``unit`` m, as a depth camera
     writes them: only the windows are converted) in the ``window`` x ``window`` square centred
-    on the nearest pixel; NaN where there is none (outside the image, no return)."""
+    on the nearest pixel (cut by the image's edges); NaN where there is none (outside the
+    image, no return). All windows at once: one gather, one sort."""
     depth = np.asarray(depth)
     h, w = depth.shape
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     r = window // 2
     out = np.full(len(uv), np.nan)
-    for i, (u, v) in enumerate(np.asarray(uv, dtype=float)):
-        if not (np.isfinite(u) and np.isfinite(v)):
-            continue
-        col, row = int(np.floor(u + 0.5)), int(np.floor(v + 0.5))  # the nearest pixel centre
-        if not (0 <= col < w and 0 <= row < h):
-            continue
-        patch = depth[max(0, row - r):row + r + 1, max(0, col - r):col + r + 1].astype(float)
-        good = patch[np.isfinite(patch) & (patch > 0)]
-        if good.size:
-            out[i] = float(np.median(good)) * unit
+    finite = np.isfinite(uv).all(axis=1)
+    col = np.full(len(uv), -1)
+    row = np.full(len(uv), -1)
+    col[finite] = np.floor(uv[finite, 0] + 0.5).astype(int)     # the nearest pixel centre
+    row[finite] = np.floor(uv[finite, 1] + 0.5).astype(int)
+    inside = finite & (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    if not inside.any():
+        return out
+    offsets = np.arange(-r, r + 1)
+    rows = row[inside, None, None] + offsets[None, :, None]     # (m, window, 1)
+    cols = col[inside, None, None] + offsets[None, None, :]     # (m, 1, window)
+    in_image = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    patch = depth[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)].astype(float)   # (m, window, window)
+    patch = patch.reshape(len(patch), -1)
+    valid = np.broadcast_to(in_image, (len(patch), window, window)).reshape(len(patch), -1) & np.isfinite(patch) \
+        & (patch > 0)
+    n = valid.sum(axis=1)
+    ordered = np.sort(np.where(valid, patch, np.inf), axis=1)
+    idx = np.arange(len(patch))
+    lo, hi = np.maximum(n - 1, 0) // 2, np.maximum(n, 1) // 2
+    median = 0.5 * (ordered[idx, lo] + ordered[idx, np.minimum(hi, ordered.shape[1] - 1)])
+    out[np.flatnonzero(inside)] = np.where(n > 0, median * unit, np.nan)
     return out
 
 
