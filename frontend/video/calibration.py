@@ -14,14 +14,17 @@ Frames (Drake's monogram notation, poses ``X_AB`` of frame B in frame A):
 
 A file (``models/calibration/kinect_table.yaml`` is the example)::
 
-    intrinsics: {width: 1280, height: 720, fx: 605.0, fy: 605.0, cx: 639.5, cy: 359.5}
+    intrinsics: {width: 1280, height: 720, fx: 605.0, fy: 605.0, cx: 639.5, cy: 359.5,
+                 distortion: [-0.05, 0.01, 0.0, 0.0, 0.0]}   # optional: OpenCV's k1, k2, p1, p2, k3
     X_TC:
       translation: [0.0, 0.0, 0.40]
       rotation: !Rpy { deg: [180.0, 0.0, 0.0] }
     clock_offset: 0.0
     depth_unit: 0.001
 
-Poses are Drake's ``pydrake.common.schema.Transform`` (``translation`` in m, ``rotation``
+python -m apps.calibrate writes such a file from views of a ChArUco board
+(:mod:`.charuco`), with ``reprojection_error_px``. Poses are Drake's
+``pydrake.common.schema.Transform`` (``translation`` in m, ``rotation``
 ``!Rpy { deg: [roll, pitch, yaw] }`` or ``!AngleAxis``), deterministic only.
 """
 

@@ -10,8 +10,9 @@
 # An Azure Kinect's colour camera at 1280 x 720 px, 0.40 m above the table
 # origin, looking straight down. The intrinsics are typical values of that
 # camera (90 degree horizontal field of view), not a measured device: replace
-# them with your device's factory calibration (the Azure Kinect SDK reports
-# it) for images without lens distortion, which is not modelled here.
+# this file with one python -m apps.calibrate writes from views of a printed
+# ChArUco board (intrinsics, lens distortion, X_TC, reprojection error), or
+# with your device's factory calibration (the Azure Kinect SDK reports it).
 
 intrinsics:
   width: 1280        # px
@@ -20,6 +21,9 @@ intrinsics:
   fy: 605.0          # px
   cx: 639.5          # principal point, px (pixel centres at integers)
   cy: 359.5          # px
+  # lens distortion, OpenCV's model [k1, k2, p1, p2] or [k1, k2, p1, p2, k3]
+  # (unitless); empty: none (pinhole images). Landmarks are undistorted with it.
+  distortion: []
 
 # X_TC: the camera frame C in the table frame T: translation p_TC (m), then the
 # rotation R_TC as roll, pitch, yaw (deg, R = Rz(yaw) Ry(pitch) Rx(roll)).
@@ -37,7 +41,8 @@ X_TD:
   rotation: !Rpy { deg: [180.0, 0.0, 0.0] }
 
 # The motion-capture clock minus the video's clock at the same instant (s):
-# t_track = t_video + clock_offset.
+# t_track = t_video + clock_offset. python -m apps.extract --estimate-offset
+# estimates it from the recording instead (and ignores this value).
 clock_offset: 0.0
 
 # Depth images (--depth): metres per count (Azure Kinect: millimetres) and the
