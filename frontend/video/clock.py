@@ -22,7 +22,11 @@ below ``min_correlation`` the motions do not correlate (the hand does not move t
 or the recordings are of different takes), and when its margin is below ``min_margin`` the
 peak is ambiguous: either way :class:`NoCorrelation` is raised. (On a rendered
 pick-and-place recording, the wrist against the object: r = 0.61, margin 0.38; the same
-wrist against a random walk: r = 0.17, margin 0.001.)
+wrist against a random walk: r = 0.17, margin 0.001. On the synthetic demonstrations of
+classification.synthesize, whose hand jitters at 0.1-0.3 m/s, a reach can resemble the
+carry that follows it: of seeds 0-2 of the three tasks, with the true wrist, 4 estimates
+are within 12 ms, 1 has r below 0.4 and 4 have margins of 0.07-0.17 (3 of them 2.2 s
+off), hence the default ``min_margin`` of 0.2: refused rather than wrong.)
 """
 
 from __future__ import annotations
@@ -84,7 +88,7 @@ def _running_energy(v):
 
 
 def estimate_clock_offset(t_video, p_hand_T, t_track, p_object_T, *, max_offset_s: float | None = None,
-                          min_correlation: float = 0.4, min_margin: float = 0.1, min_overlap_s: float = 2.0,
+                          min_correlation: float = 0.4, min_margin: float = 0.2, min_overlap_s: float = 2.0,
                           smooth_s: float = 0.2, separation_s: float = 0.5) -> OffsetEstimate:
     """The offset t_track - t_video (s) at which the hand's velocity (positions ``p_hand_T``
     (n, 3) m in T at ``t_video`` (n,) s; NaN rows: no hand) best matches the object's
