@@ -24,9 +24,10 @@ peak is ambiguous: either way :class:`NoCorrelation` is raised. (On a rendered
 pick-and-place recording, the wrist against the object: r = 0.61, margin 0.38; the same
 wrist against a random walk: r = 0.17, margin 0.001. On the synthetic demonstrations of
 classification.synthesize, whose hand jitters at 0.1-0.3 m/s, a reach can resemble the
-carry that follows it: of seeds 0-2 of the three tasks, with the true wrist, 4 estimates
-are within 12 ms, 1 has r below 0.4 and 4 have margins of 0.07-0.17 (3 of them 2.2 s
-off), hence the default ``min_margin`` of 0.2: refused rather than wrong.)
+carry that follows it: of seeds 0-2 of the three tasks, with the true wrist and a 0.37 s
+shift, 4 estimates have margins of 0.25-0.39 and are within 24 ms, 1 has r = 0.24, and 4
+have margins of 0.07-0.17 (3 of them 2.2 s off), hence the default ``min_margin`` of 0.2:
+refused rather than wrong.)
 """
 
 from __future__ import annotations
