@@ -220,3 +220,25 @@ def test_camera_on_a_file_read_as_a_stream_gives_the_files_demonstration(tmp_pat
     assert extract.main(["--camera", str(r["video"]), "--frames", "12"] + common + ["--out", str(c)]) == 0
     assert len(c.read_text().splitlines()) == 13            # a header and the first 12 frames
     assert c.read_text().splitlines()[1:] == a.read_text().splitlines()[1:13]
+
+
+@needs_extra
+def test_views_from_a_video(views, tmp_path):
+    """The rendered views as the frames of a video (MJPG): --video takes every --every-th
+    frame, names the views by frame, and calibrates as from the images."""
+    import cv2
+    paths, _, camera = views
+    video = tmp_path / "board.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (camera.width, camera.height))
+    for p in paths:
+        for _ in range(2):                                # every view twice: --every 2 takes each once
+            writer.write(cv2.imread(str(p)))
+    writer.release()
+    out, summary = tmp_path / "cal.yaml", tmp_path / "s.json"
+    proc = _calibrate(["--video", video, "--every", "2"] + BOARD + ["--out", out, "--json", summary])
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(summary.read_text())
+    assert s["views"] == 10 and s["table_view"] == f"{video}, frame 0"
+    assert f"{video}, frame 18" in s["view_reprojection_error_px"]
+    k = load_video_calibration(out).intrinsics
+    assert abs(k.fx - camera.fx) < 0.01 * camera.fx and abs(k.cy - camera.cy) < 0.01 * camera.cy
