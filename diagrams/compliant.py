@@ -33,12 +33,14 @@ def MakeController(scenario: Scenario, station: Station) -> CartesianImpedanceCo
         stiffness=[c.rotational_stiffness] * 3 + [c.translational_stiffness] * 3,
         damping_ratio=c.damping_ratio, nullspace_stiffness=c.nullspace_stiffness,
         q_nominal=scenario.robot.q0, coriolis=c.coriolis,
-        torque_rate_limit=c.torque_rate_limit, time_step=scenario.plant_config.time_step)
+        torque_rate_limit=c.torque_rate_limit, time_step=scenario.plant_config.time_step,
+        gravity=not station.robot_compensates_gravity)
 
 
 def AddCompliantStack(builder, scenario: Scenario) -> CompliantStack:
     """Add station, controller and sub-stepper, wired; return their handles."""
-    station = MakeStation(scenario)
+    from diagrams.hardware_station import MakeScenarioStation
+    station = MakeScenarioStation(scenario)
     station_system = builder.AddNamedSystem("station", station.diagram)
     controller = builder.AddNamedSystem("controller", MakeController(scenario, station))
     s = scenario.substepper
@@ -114,7 +116,9 @@ def ResetCompliant(stack: CompliantStack, context, q) -> RigidTransform:
     cplant = controller.controller_plant()
     cpc = cplant.CreateDefaultContext()
     cplant.SetPositions(cpc, q)
-    controller.SetInitialTorque(cc, -cplant.CalcGravityGeneralizedForces(cpc))
+    controller.SetInitialTorque(cc, -cplant.CalcGravityGeneralizedForces(cpc)
+                                if controller.compensates_gravity() else np.zeros(7))
+    stack.station.Sync(context)        # the hardware build: the status of this state
     if scene.starts_in_hand and scene.object_body.is_floating_base_body():
         X_WHand = plant.GetFrameByName("panda_hand", panda).CalcPoseInWorld(pc)
         plant.SetFreeBodyPose(pc, scene.object_body, X_WHand @ scene.X_HandObject)

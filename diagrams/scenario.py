@@ -84,6 +84,58 @@ class SubstepperConfig:
 
 
 @dataclass
+class HardwareConfig:
+    """The station over Drake's Panda LCM protocol (diagrams.hardware_station),
+    with drake-franka-driver's defaults: its channels, torque mode, its
+    command expiry (``--expire_sec``, s) and the hand driver's 100 ms status
+    period. ``station``: ``simulation`` (MakeStation), ``lcm`` (a driver
+    elsewhere on ``lcm_url``: the robot's PC, or apps.sim_driver in another
+    process) or ``rehearsal`` (the simulated driver in this process, over
+    ``memq://``). ``lcm_url`` defaults to ``memq://`` so that nothing leaves
+    the process unless a URL is given. ``clock``: the utime stamps, the
+    simulation's (deterministic, one process) or the wall clock's (what
+    drake-franka-driver compares command stamps against).
+    ``robot_compensates_gravity``: the one place that says the robot adds
+    g(q) itself in torque mode (the controller then omits it).
+    ``status_timeout`` (s): commands stop when the newest status is older;
+    ``workspace_min``/``max`` (m, world): the controlled frame's box."""
+    station: str = "simulation"
+    lcm_url: str = "memq://"
+    arm_command_channel: str = "PANDA_COMMAND"
+    arm_status_channel: str = "PANDA_STATUS"
+    hand_command_channel: str = "PANDA_HAND_COMMAND"
+    hand_status_channel: str = "PANDA_HAND_STATUS"
+    control_mode: str = "torque"
+    clock: str = "simulation"
+    robot_compensates_gravity: bool = True
+    control_period: float = 0.001        # s: libfranka's 1 kHz
+    hand_status_period: float = 0.1      # s: franka_hand_driver's --control_loop_period_ms
+    expire_sec: float = 0.1              # s: franka_driver's --expire_sec default
+    status_timeout: float = 0.02         # s
+    workspace_min: list[float] = field(default_factory=lambda: [0.2, -0.6, 0.0])
+    workspace_max: list[float] = field(default_factory=lambda: [0.9, 0.6, 0.8])
+
+    def validate(self) -> "HardwareConfig":
+        def bad(name, why):
+            raise ValueError(f"Scenario.hardware.{name} = {getattr(self, name)!r}: {why}")
+        if self.station not in ("simulation", "lcm", "rehearsal"):
+            bad("station", "must be simulation, lcm or rehearsal")
+        if self.control_mode != "torque":
+            bad("control_mode", "only torque is supported (the impedance controller commands torques)")
+        if self.clock not in ("simulation", "wall"):
+            bad("clock", "must be simulation or wall")
+        if self.station == "rehearsal" and self.lcm_url != "memq://":
+            bad("lcm_url", "a rehearsal in one process runs over memq:// only")
+        for name in ("control_period", "hand_status_period", "expire_sec", "status_timeout"):
+            if not getattr(self, name) > 0:
+                bad(name, "must be positive (s)")
+        if len(self.workspace_min) != 3 or len(self.workspace_max) != 3 or \
+                any(lo >= hi for lo, hi in zip(self.workspace_min, self.workspace_max)):
+            bad("workspace_min", "workspace_min < workspace_max, 3 values each (m)")
+        return self
+
+
+@dataclass
 class Scenario:
     """One station: plant, robot, grasp, scene, controller, sub-stepper."""
     plant_config: MultibodyPlantConfig = field(default_factory=MultibodyPlantConfig)
@@ -93,6 +145,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     substepper: SubstepperConfig = field(default_factory=SubstepperConfig)
     visualize_contact: bool = True
+    hardware: HardwareConfig = field(default_factory=HardwareConfig)
 
     def validate(self) -> "Scenario":
         """Raise ValueError naming the offending field; return self."""
@@ -112,6 +165,11 @@ class Scenario:
                              "settle_ticks >= 0")
         if not (s.max_translation > 0 and 0 < s.max_rotation < 3.14):
             raise ValueError("Scenario.substepper: max_translation > 0 m, max_rotation in (0, pi) rad")
+        self.hardware.validate()
+        if self.hardware.station != "simulation" and \
+                abs(self.hardware.control_period - p.time_step) > 1e-12:
+            raise ValueError("Scenario.hardware.control_period must equal plant_config.time_step "
+                             "(the controller ticks once per control period)")
         return self
 
 

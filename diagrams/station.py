@@ -38,10 +38,18 @@ class Station:
     panda: object                 # ModelInstanceIndex
     scene: SceneHandles
     finger_controller: FingerController | None
+    #: True where the robot compensates gravity itself (the hardware build):
+    #: the controller then omits its gravity term.
+    robot_compensates_gravity: bool = False
 
     @property
     def has_fingers(self) -> bool:
         return self.finger_controller is not None
+
+    def Sync(self, root_context) -> None:
+        """After a reset of the plant's state: make the station's outputs
+        report it (nothing to do in simulation; the hardware rehearsal
+        delivers the status of the new state)."""
 
 
 def _filter_collisions(plant, scene_graph, panda, scene: SceneHandles, welded: bool):

@@ -24,6 +24,11 @@ ARM_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 # Effort limits of panda.urdf (Nm); the URDF has no transmissions.
 ARM_EFFORT_LIMITS = np.array([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0])
 ARM_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+# The Panda's datasheet (and libfranka's limits): joint angles (rad) and the
+# torque rate (Nm/s) that libfranka's rate limiter enforces.
+ARM_POSITION_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+ARM_POSITION_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+ARM_TORQUE_RATE_LIMIT = 1000.0
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 # The fingers' rubber tips (panda.urdf): the finger joints' origin along the
 # hand's z (m), the tip box's centre in each finger's frame and its size (m).

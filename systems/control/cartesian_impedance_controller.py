@@ -106,7 +106,8 @@ class CartesianImpedanceController(LeafSystem):
                  torque_limits=ARM_EFFORT_LIMITS,
                  torque_rate_limit: float = 1000.0,
                  time_step: float = 0.001,
-                 initial_torque=None):
+                 initial_torque=None,
+                 gravity: bool = True):
         super().__init__()
         S = np.asarray(stiffness, dtype=float)
         if S.ndim == 1:
@@ -135,6 +136,9 @@ class CartesianImpedanceController(LeafSystem):
         self._q_nominal = (np.asarray(q_nominal, float) if q_nominal is not None
                            else controller_plant.GetPositions(controller_plant.CreateDefaultContext()))
         self._coriolis = bool(coriolis)
+        # False where the robot compensates gravity itself (a Panda in torque
+        # mode): the command then omits g(q), or the arm would get it twice.
+        self._gravity = bool(gravity)
         self._tau_max = np.asarray(torque_limits, dtype=float)
         self._dtau_max = float(torque_rate_limit) * time_step
 
@@ -189,7 +193,7 @@ class CartesianImpedanceController(LeafSystem):
         e[:3] = rotation_vector(X_des.rotation().matrix() @ s.R_WC.T)
         e[3:] = X_des.translation() - s.p_WC
         xdd = self._S @ e + self._D @ V_err
-        tau = -s.tau_g
+        tau = -s.tau_g if self._gravity else np.zeros(7)
         if self._coriolis:
             tau = tau + s.bias
         if self._k_null > 0:
@@ -221,6 +225,10 @@ class CartesianImpedanceController(LeafSystem):
     def torque_limits(self) -> np.ndarray:
         """The joint torque limits (Nm) the command is saturated to."""
         return self._tau_max.copy()
+
+    def compensates_gravity(self) -> bool:
+        """Whether the command includes the gravity term -g(q)."""
+        return self._gravity
 
     def controller_plant(self):
         return self._plant
