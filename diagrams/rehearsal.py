@@ -1,0 +1,77 @@
+"""The hardware path against the plain simulation: the same task, seed and
+policies, once on MakeStation and once on the rehearsal station (the hardware
+station and the simulated driver over ``memq://`` in this process).
+
+``CompareRehearsal(task, seeds)`` returns per seed both runs' success, the
+RMS distance between the two tool-frame trajectories (tick by tick), their
+end-state distance, and the rehearsal's control loop rate: control ticks per
+wall-clock second and the largest wall-clock gap between two ticks."""
+
+import dataclasses
+import time
+
+import numpy as np
+
+from diagrams.episode import TaskEpisode, run_episode
+from diagrams.tasks import TASKS
+
+
+def with_station(config, station: str):
+    """The task config with ``scenario.hardware.station`` set."""
+    s = config.scenario
+    return dataclasses.replace(config, scenario=dataclasses.replace(
+        s, hardware=dataclasses.replace(s.hardware, station=station)))
+
+
+class _Recorder:
+    """A Simulator monitor: p_WC (m) at every control tick, and the wall
+    clock at each."""
+    def __init__(self, episode, period):
+        self.controller = episode.task.stack.controller
+        self.period = period
+        self.reset()
+
+    def reset(self):
+        self.ticks, self.p, self.wall = [], [], []
+
+    def __call__(self, root_context):
+        k = int(round(root_context.get_time() / self.period))
+        if not self.ticks or k > self.ticks[-1]:
+            cc = self.controller.GetMyContextFromRoot(root_context)
+            self.ticks.append(k)
+            self.p.append(np.array(self.controller.GetOutputPort("X_WC").Eval(cc).translation()))
+            self.wall.append(time.perf_counter())
+
+
+def run_recorded(task: str, config, seed: int):
+    """One seeded episode with the task's shipped policies; returns (record,
+    ticks, p_WC (n x 3), wall times)."""
+    spec = TASKS[task]
+    episode = TaskEpisode(task, config, **spec.perform_options())
+    rec = _Recorder(episode, config.scenario.plant_config.time_step)
+    episode.simulator.set_monitor(rec)
+    record = run_episode(episode, None, seed)
+    return record, np.array(rec.ticks), np.array(rec.p), np.array(rec.wall)
+
+
+def CompareRehearsal(task: str, seeds, config=None) -> list:
+    """Per seed: simulation vs rehearsal (see the module's docstring)."""
+    spec = TASKS[task]
+    config = config if config is not None else spec.config_type()
+    results = []
+    for seed in seeds:
+        sim, t_s, p_s, _ = run_recorded(task, with_station(config, "simulation"), seed)
+        hw, t_h, p_h, wall = run_recorded(task, with_station(config, "rehearsal"), seed)
+        n = min(len(t_s), len(t_h))
+        common = t_s[:n] == t_h[:n]
+        d = np.linalg.norm(p_s[:n][common] - p_h[:n][common], axis=1)
+        gaps = np.diff(wall)
+        results.append(dict(
+            seed=int(seed), success_sim=sim["success"], success_rehearsal=hw["success"],
+            steps_sim=sim["steps"], steps_rehearsal=hw["steps"],
+            ticks_sim=int(len(t_s)), ticks_rehearsal=int(len(t_h)),
+            tool_rms_m=float(np.sqrt(np.mean(d ** 2))), tool_max_m=float(d.max()),
+            end_distance_m=float(np.linalg.norm(p_s[-1] - p_h[-1])),
+            ticks_per_s=float((len(wall) - 1) / (wall[-1] - wall[0])),
+            largest_gap_s=float(gaps.max()), wall_s_sim=sim["wall_s"], wall_s_rehearsal=hw["wall_s"]))
+    return results
