@@ -229,3 +229,40 @@ def MakeScenarioStation(scenario: Scenario, meshcat=None) -> Station:
     if kind == "rehearsal":
         return MakeRehearsalStation(scenario, meshcat)
     return MakeStation(scenario, meshcat)
+
+
+#: The exit status of an app whose commands the safety gate stopped.
+EXIT_SAFETY_STOP = 4
+
+
+class SafetyStop(RuntimeError):
+    """The command gate stopped sending; ``code`` is a key of FAULTS."""
+    def __init__(self, code: int, time_s: float):
+        from systems.hardware.panda_command_gate import FAULTS
+        self.code, self.time_s = int(code), float(time_s)
+        super().__init__(f"commands stopped at t = {time_s:.3f} s: {FAULTS.get(code, code)}")
+
+
+def GuardSimulator(simulator, gate: PandaCommandGate, on_tick=None) -> None:
+    """A Simulator monitor that ends the run with SafetyStop once the gate's
+    ``fault`` is set (the gate has already stopped publishing); ``on_tick``
+    (root context) runs first, e.g. to print a dry run's commands."""
+    from pydrake.systems.framework import EventStatus
+
+    def monitor(root_context):
+        if on_tick is not None:
+            on_tick(root_context)
+        code = gate.fault(gate.GetMyContextFromRoot(root_context))
+        if code:
+            return EventStatus.ReachedTermination(gate, f"fault {code}")
+        return EventStatus.Succeeded()
+    simulator.set_monitor(monitor)
+
+
+def AdvanceGuarded(simulator, gate: PandaCommandGate, t_end: float) -> None:
+    """AdvanceTo(t_end); raise SafetyStop when the gate's monitor ended it."""
+    simulator.AdvanceTo(t_end)
+    context = simulator.get_context()
+    code = gate.fault(gate.GetMyContextFromRoot(context))
+    if code:
+        raise SafetyStop(code, context.get_time())

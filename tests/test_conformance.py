@@ -31,6 +31,10 @@ from systems.pick_and_place.pick_place_observer import PickPlaceObserver
 from systems.pick_and_place.pick_place_policy import APPROACH, PickPlacePolicy
 from systems.screw.screw_observer import ScrewObserver
 from systems.screw.screw_policy import APPROACH as SCREW_APPROACH, ScrewPolicy
+from systems.hardware.franka_torque_driver import FrankaTorqueDriver
+from systems.hardware.lcm_codec import PANDA_COMMAND_SERIALIZER, PANDA_STATUS_SERIALIZER
+from systems.hardware.panda_command_gate import PandaCommandGate
+from systems.hardware.panda_status_check import PandaStatusCheck
 
 
 def discover_leaf_systems():
@@ -77,7 +81,75 @@ def _check_wrench_estimator(system, context):
     np.testing.assert_allclose(F[3:], [0, 0, 9.81 * m], atol=1e-6)
 
 
+def _cpp_message(serializer, msg):
+    """Drake's C++ message (an AbstractValue) of a Python one."""
+    value = serializer().CreateDefaultValue()
+    serializer().Deserialize(msg.encode(), value)
+    return value
+
+
+def _status(n=7):
+    from drake import lcmt_panda_status
+    from systems.hardware.lcm_codec import STATUS_ARRAYS
+    msg = lcmt_panda_status()
+    msg.utime, msg.num_joints = 1000, n
+    for name in STATUS_ARRAYS:
+        setattr(msg, name, list(Q[:n]) if name == "joint_position" else [0.0] * n)
+    return msg
+
+
+def _torque_command(tau, utime=0):
+    from drake import lcmt_panda_command, lcmt_panda_status
+    msg = lcmt_panda_command()
+    msg.utime, msg.num_joint_torque, msg.joint_torque = utime, len(tau), list(tau)
+    msg.control_mode_expected = lcmt_panda_status.CONTROL_MODE_TORQUE
+    return msg
+
+
+class _Bus:
+    """A stand-in LCM bus that keeps what is published (no network)."""
+    def __init__(self):
+        self.sent = []
+
+    def Publish(self, channel, data):
+        self.sent.append((channel, data))
+
+
+def _check_gate(system, context):
+    # A status that never changes: past the 5 ms limit the gate has stopped.
+    assert system.GetOutputPort("fault").Eval(context)[0] == 1
+
+
+def _check_torque_driver(system, context):
+    # Expired (utime 0, now 10 ms > expire 5 ms): gravity compensation and
+    # damping; at rest that is -g(q) of the model.
+    pc = PLANT.CreateDefaultContext()
+    PLANT.SetPositions(pc, Q)
+    np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context),
+                               -PLANT.CalcGravityGeneralizedForces(pc), atol=1e-9)
+    assert system.GetOutputPort("command_ok").Eval(context)[0] == 0
+
+
 CASES = {
+    PandaStatusCheck: (
+        PandaStatusCheck, {"lcmt_panda_status": _cpp_message(PANDA_STATUS_SERIALIZER, _status(6))},
+        {"lcmt_panda_status": None, "valid": 1, "utime": 1},
+        {("lcmt_panda_status", "valid"): True},
+        # Six joints: refused (the receiver downstream would abort on it).
+        lambda s, c: np.testing.assert_array_equal(
+            [s.GetOutputPort("valid").Eval(c)[0], s.GetOutputPort("utime").Eval(c)[0]], [0, 1000])),
+    PandaCommandGate: (
+        lambda: PandaCommandGate(_Bus(), "PANDA_COMMAND", PLANT, TOOL_FRAME, status_timeout=0.005),
+        {"lcmt_panda_command": _cpp_message(PANDA_COMMAND_SERIALIZER, _torque_command(np.zeros(7))),
+         "tau": np.zeros(7), "panda_state": np.concatenate([Q, np.zeros(7)]),
+         "status_valid": [1.0], "status_utime": [1000.0]},
+        {"fault": 1}, {}, _check_gate),
+    FrankaTorqueDriver: (
+        lambda: FrankaTorqueDriver(PLANT, expire_sec=0.005),
+        {"lcmt_panda_command": _torque_command(np.ones(7)),
+         "panda_state": np.concatenate([Q, np.zeros(7)])},
+        {"actuation": 7, "command_ok": 1, "torque_commanded": 7},
+        {("panda_state", "actuation"): True}, _check_torque_driver),
     ExternalWrenchEstimator: (
         lambda: ExternalWrenchEstimator(PLANT, TOOL_FRAME, load_body="payload",
                                         load_weight_in_contact=True),
