@@ -9,6 +9,13 @@ The task's shipped scenario (models/scenarios/TASK.yaml) is the default
 configuration; --scenario takes another file of the same task. --pose-error
 (m) and --yaw-error (rad) set the estimate errors that the task's policy sees
 (drawn at reset; success is judged on the truth). Episode i uses seed S + i.
+
+--hardware runs the task on the hardware station over Drake's Panda LCM
+protocol (diagrams.hardware_station); with the default --lcm-url memq:// the
+simulated driver (diagrams.sim_driver) runs in this process: a rehearsal of
+what the robot would receive. --dry-run publishes no command. A safety stop
+(status older than the limit, a refused message, a limit, the workspace box)
+exits with status 4.
 """
 
 import argparse
@@ -50,6 +57,8 @@ def build_parser():
     p.add_argument("--meshcat", action="store_true", help="visualise in Meshcat (prints the URL)")
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
+    from apps.hardware_common import add_hardware_arguments
+    add_hardware_arguments(p)
     return p
 
 
@@ -123,6 +132,9 @@ def run_episodes(task, config, episodes, seed, *, policy=None, meshcat=None, rec
     from tqdm import tqdm
     from diagrams.episode import TaskEpisode, run_episode
     episode = TaskEpisode(task, config, meshcat, **builder_options)
+    if config.scenario.hardware.station != "simulation":     # stop on the gate's fault
+        from diagrams.hardware_station import GuardSimulator
+        GuardSimulator(episode.simulator, episode.task.stack.station.gate)
     vis = episode.task.visualizer
     if record:
         vis.StartRecording()
@@ -153,6 +165,13 @@ def main_impl(argv=None):
     prepare_output(args.record, "--record", suffixes=(".html",))
     prepare_output(args.graphviz, "--graphviz", suffixes=(".dot",))
     config = task_config(args)
+    if args.hardware or args.dry_run or args.lcm_url is not None:
+        import dataclasses
+        from apps.hardware_common import describe_connection, hardware_scenario
+        if args.workers > 1:
+            raise UsageError("--hardware: one robot, one worker (no --workers)")
+        config = dataclasses.replace(config, scenario=hardware_scenario(config.scenario, args))
+        print(describe_connection(config.scenario))
     check_workers(args)
     if args.graphviz:
         from d2a_io import write_text
@@ -162,8 +181,16 @@ def main_impl(argv=None):
         print(f"wrote {args.graphviz}")
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     t0 = time.perf_counter()
-    records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
-                                        meshcat=meshcat, record=args.record, workers=args.workers)
+    from diagrams.hardware_station import SafetyStop
+    try:
+        from diagrams.tasks import TASKS          # the task's shipped policies (peg-in-hole's residual)
+        records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
+                                            meshcat=meshcat, record=args.record,
+                                            workers=args.workers,
+                                            **TASKS[args.task].perform_options())
+    except SafetyStop as stop:
+        from apps.hardware_common import report_safety_stop
+        return report_safety_stop(stop)
     if not records:
         raise KeyboardInterrupt          # nothing finished: run_main exits 130
     summary = dict(task=args.task, seed=args.seed, wall_s=time.perf_counter() - t0,

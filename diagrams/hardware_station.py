@@ -173,8 +173,8 @@ def MakeHardwareStation(scenario: Scenario, meshcat=None, lcm=None,
     lcm = lcm if lcm is not None else DrakeLcm(scenario.hardware.lcm_url)
     builder = DiagramBuilder()
     lcm_system = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    inputs, outputs, gate, status_sub = AddPandaLcmInterface(builder, scenario, lcm, lcm_system,
-                                                             dry_run=dry_run)
+    inputs, outputs, gate, status_sub = AddPandaLcmInterface(
+        builder, scenario, lcm, lcm_system, dry_run=dry_run or scenario.hardware.dry_run)
     _export(builder, inputs, outputs)
     diagram = builder.Build()
     diagram.set_name("hardware_station")
@@ -199,8 +199,8 @@ def MakeRehearsalStation(scenario: Scenario, meshcat=None, dry_run: bool = False
     lcm = DrakeLcm("memq://")
     builder = DiagramBuilder()
     lcm_system = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    inputs, outputs, gate, status_sub = AddPandaLcmInterface(builder, scenario, lcm, lcm_system,
-                                                             dry_run=dry_run)
+    inputs, outputs, gate, status_sub = AddPandaLcmInterface(
+        builder, scenario, lcm, lcm_system, dry_run=dry_run or scenario.hardware.dry_run)
     driver = AddSimDriver(builder, scenario, lcm, lcm_system, meshcat=meshcat)
     sim = driver.station_system
     for name in ("object_state", "object_contact_forces", "body_poses", "contact_results",
@@ -244,25 +244,19 @@ class SafetyStop(RuntimeError):
 
 
 def GuardSimulator(simulator, gate: PandaCommandGate, on_tick=None) -> None:
-    """A Simulator monitor that ends the run with SafetyStop once the gate's
-    ``fault`` is set (the gate has already stopped publishing); ``on_tick``
-    (root context) runs first, e.g. to print a dry run's commands."""
-    from pydrake.systems.framework import EventStatus
-
+    """A Simulator monitor that raises SafetyStop (out of AdvanceTo) once the
+    gate's ``fault`` is set (the gate has already stopped publishing);
+    ``on_tick`` (root context) runs first, e.g. to print a dry run's commands."""
     def monitor(root_context):
         if on_tick is not None:
             on_tick(root_context)
         code = gate.fault(gate.GetMyContextFromRoot(root_context))
         if code:
-            return EventStatus.ReachedTermination(gate, f"fault {code}")
-        return EventStatus.Succeeded()
+            raise SafetyStop(code, root_context.get_time())
     simulator.set_monitor(monitor)
 
 
 def AdvanceGuarded(simulator, gate: PandaCommandGate, t_end: float) -> None:
-    """AdvanceTo(t_end); raise SafetyStop when the gate's monitor ended it."""
+    """AdvanceTo(t_end) with the gate's guard: raises SafetyStop on a fault."""
+    GuardSimulator(simulator, gate)
     simulator.AdvanceTo(t_end)
-    context = simulator.get_context()
-    code = gate.fault(gate.GetMyContextFromRoot(context))
-    if code:
-        raise SafetyStop(code, context.get_time())

@@ -49,8 +49,18 @@ def run_recorded(task: str, config, seed: int):
     spec = TASKS[task]
     episode = TaskEpisode(task, config, **spec.perform_options())
     rec = _Recorder(episode, config.scenario.plant_config.time_step)
-    episode.simulator.set_monitor(rec)
-    record = run_episode(episode, None, seed)
+    station = episode.task.stack.station
+    if getattr(station, "gate", None) is not None:       # the hardware path: guarded
+        from diagrams.hardware_station import GuardSimulator, SafetyStop
+        GuardSimulator(episode.simulator, station.gate, on_tick=rec)
+    else:
+        SafetyStop = ()
+        episode.simulator.set_monitor(rec)
+    try:
+        record = run_episode(episode, None, seed)
+    except SafetyStop as stop:
+        record = dict(seed=int(seed), success=False, steps=episode.steps, reason=str(stop),
+                      wall_s=float("nan"))
     return record, np.array(rec.ticks), np.array(rec.p), np.array(rec.wall)
 
 
@@ -68,6 +78,7 @@ def CompareRehearsal(task: str, seeds, config=None) -> list:
         gaps = np.diff(wall)
         results.append(dict(
             seed=int(seed), success_sim=sim["success"], success_rehearsal=hw["success"],
+            reason_sim=sim.get("reason"), reason_rehearsal=hw.get("reason"),
             steps_sim=sim["steps"], steps_rehearsal=hw["steps"],
             ticks_sim=int(len(t_s)), ticks_rehearsal=int(len(t_h)),
             tool_rms_m=float(np.sqrt(np.mean(d ** 2))), tool_max_m=float(d.max()),

@@ -98,7 +98,8 @@ class HardwareConfig:
     ``robot_compensates_gravity``: the one place that says the robot adds
     g(q) itself in torque mode (the controller then omits it).
     ``status_timeout`` (s): commands stop when the newest status is older;
-    ``workspace_min``/``max`` (m, world): the controlled frame's box."""
+    ``workspace_min``/``max`` (m, world): the controlled frame's box.
+    ``dry_run``: read the status, publish no command."""
     station: str = "simulation"
     lcm_url: str = "memq://"
     arm_command_channel: str = "PANDA_COMMAND"
@@ -112,8 +113,10 @@ class HardwareConfig:
     hand_status_period: float = 0.1      # s: franka_hand_driver's --control_loop_period_ms
     expire_sec: float = 0.1              # s: franka_driver's --expire_sec default
     status_timeout: float = 0.02         # s
-    workspace_min: list[float] = field(default_factory=lambda: [0.2, -0.6, 0.0])
+    # The world z = 0 is the table top (and the hole bottom); 2 cm below it for contact.
+    workspace_min: list[float] = field(default_factory=lambda: [0.2, -0.6, -0.02])
     workspace_max: list[float] = field(default_factory=lambda: [0.9, 0.6, 0.8])
+    dry_run: bool = False
 
     def validate(self) -> "HardwareConfig":
         def bad(name, why):
