@@ -145,3 +145,36 @@ def MakeSimDriver(scenario: Scenario, lcm=None, meshcat=None):
     diagram = builder.Build()
     diagram.set_name("sim_driver")
     return diagram, handles
+
+
+def RunSimDriver(scenario: Scenario, *, duration: float = float("inf"), realtime: bool = True,
+                 meshcat=None, report_every: float = 1.0, out=print) -> dict:
+    """Run the simulated driver on ``scenario.hardware.lcm_url`` from the
+    scenario's initial state for ``duration`` s (Ctrl-C stops it), in real
+    time unless ``realtime`` is False; every ``report_every`` s prints the
+    sim time and whether a fresh command is being applied. Returns the sim
+    time reached and the fraction of ticks that applied a fresh command."""
+    from pydrake.systems.analysis import Simulator
+    diagram, handles = MakeSimDriver(scenario, meshcat=meshcat)
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0 if realtime else 0.0)
+    context = simulator.get_mutable_context()
+    driver = handles.torque_driver
+    counts = [0, 0]
+
+    def monitor(root_context):
+        ok = driver.GetOutputPort("command_ok").Eval(driver.GetMyContextFromRoot(root_context))[0]
+        counts[0] += 1
+        counts[1] += int(ok)
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    t = 0.0
+    try:
+        while t < duration:
+            t = min(duration, t + report_every)
+            simulator.AdvanceTo(t)
+            out(f"t = {t:8.3f} s  commands applied in {counts[1]} of {counts[0]} ticks")
+    except KeyboardInterrupt:
+        pass
+    return dict(sim_s=context.get_time(), ticks=counts[0],
+                command_fraction=counts[1] / counts[0] if counts[0] else 0.0)
