@@ -23,9 +23,13 @@ them; --camera-calibration, --timestamps, --depth and --max-gap as its
 extracted first (MediaPipe Hands on every frame; needs the [video] extra), so
 the chain from the recording to the robot is one command.
 
+--hardware performs it on the hardware station over Drake's Panda LCM
+protocol; with the default --lcm-url memq:// against the simulated driver in
+this process (a rehearsal). --dry-run publishes no command.
+
 Exit status: 0 performed successfully (or planned, with --plan-only), 1 the
 task was performed but failed, 2 bad input, 3 refused (low confidence),
-130 interrupted.
+4 stopped by the command side's safety (--hardware), 130 interrupted.
 """
 
 import argparse
@@ -68,6 +72,8 @@ def build_parser():
                    help="classify, take the parameters and build the diagram, but do not "
                         "simulate (with --graphviz: see what would run)")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
+    from apps.hardware_common import add_hardware_arguments
+    add_hardware_arguments(p)
     return p
 
 
@@ -152,6 +158,12 @@ def reproduce(args, classifier=None, meshcat=None, truth=None, demo=None,
     task = args.task or label
     estimate = checked(source_of(args), pipeline.task_parameters, demo, task, calibration)
     config, options = checked(source_of(args), pipeline.prepare_task, task, estimate, truth)
+    if getattr(args, "hardware", False) or getattr(args, "dry_run", False) or \
+            getattr(args, "lcm_url", None) is not None:
+        import dataclasses
+        from apps.hardware_common import describe_connection, hardware_scenario
+        config = dataclasses.replace(config, scenario=hardware_scenario(config.scenario, args))
+        print(describe_connection(config.scenario))
     if args.graphviz:
         from d2a_io import write_text
         from diagrams.tasks import TASKS
@@ -181,11 +193,15 @@ def main_impl(argv=None):
     if (not args.no_meshcat or args.record) and not args.plan_only:
         meshcat = start_meshcat(args.host)
         frame_work_cell(meshcat)
+    from diagrams.hardware_station import SafetyStop
     try:
         outcome = reproduce(args, meshcat=meshcat, demo=demo, calibration=calibration, extraction=extraction)
     except LowConfidence as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_LOW_CONFIDENCE
+    except SafetyStop as stop:                # the hardware station's gate stopped the commands
+        from apps.hardware_common import report_safety_stop
+        return report_safety_stop(stop)
     if args.json:
         write_json(args.json, outcome)
     return 0 if outcome["success"] in (True, None) else 1

@@ -132,9 +132,6 @@ def run_episodes(task, config, episodes, seed, *, policy=None, meshcat=None, rec
     from tqdm import tqdm
     from diagrams.episode import TaskEpisode, run_episode
     episode = TaskEpisode(task, config, meshcat, **builder_options)
-    if config.scenario.hardware.station != "simulation":     # stop on the gate's fault
-        from diagrams.hardware_station import GuardSimulator
-        GuardSimulator(episode.simulator, episode.task.stack.station.gate)
     vis = episode.task.visualizer
     if record:
         vis.StartRecording()

@@ -25,6 +25,9 @@ class TaskEpisode:
         self.diagram = self.task.diagram
         self.takes_residual = self.diagram.HasInputPort("a_l")
         self.simulator = Simulator(self.diagram)
+        if getattr(self.task.stack.station, "gate", None) is not None:   # the hardware station
+            from diagrams.hardware_station import GuardSimulator       # SafetyStop on a fault
+            GuardSimulator(self.simulator, self.task.stack.station.gate)
         self.context = self.simulator.get_mutable_context()
         self._default = self.diagram.CreateDefaultContext()
         self._substepper = self.task.stack.substepper
