@@ -35,6 +35,7 @@ from systems.hardware.franka_torque_driver import FrankaTorqueDriver
 from systems.hardware.lcm_codec import PANDA_COMMAND_SERIALIZER, PANDA_STATUS_SERIALIZER
 from systems.hardware.panda_command_gate import PandaCommandGate
 from systems.hardware.panda_status_check import PandaStatusCheck
+from systems.peg_in_hole.measured_insertion import MeasuredInsertion
 
 
 def discover_leaf_systems():
@@ -131,6 +132,12 @@ def _check_torque_driver(system, context):
 
 
 CASES = {
+    MeasuredInsertion: (
+        lambda: MeasuredInsertion(0.0, tolerance=0.005, held_width_min=0.048),
+        {"X_WC": RigidTransform([0.5, 0, 0.003]), "gripper_state": [0.0245, 0.0245, 0, 0]},
+        {"success": 1}, {("X_WC", "success"): True},
+        # 3 mm above the hole bottom with 49 mm between the pads: inserted.
+        lambda s, c: np.testing.assert_array_equal(s.GetOutputPort("success").Eval(c), [1])),
     PandaStatusCheck: (
         PandaStatusCheck, {"lcmt_panda_status": _cpp_message(PANDA_STATUS_SERIALIZER, _status(6))},
         {"lcmt_panda_status": None, "valid": 1, "utime": 1},
