@@ -33,8 +33,9 @@ def test_gravity_check_holds_and_reports(tmp_path, capsys):
 def test_first_move_out_of_the_workspace_box_stops_with_exit_4(tmp_path, capsys):
     scenario = tmp_path / "peg.yaml"
     scenario.write_text(PEG)
-    # The tool frame starts at z = 0.29 m; 2 cm up crosses the box's 0.30 m.
-    assert lab_check.main(["first-move", "--scenario", str(scenario), "--duration", "0.1"]) == 4
+    # The tool frame starts at z = 0.29 m; 15 mm up crosses the box's 0.30 m.
+    assert lab_check.main(["first-move", "--scenario", str(scenario), "--duration", "0.1",
+                           "--up", "0.015", "--speed", "0.05"]) == 4
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "workspace box" in err[0]
 

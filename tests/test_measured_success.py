@@ -18,7 +18,10 @@ def test_depth_and_width_by_hand():
 
 
 def test_peg_in_hole_measured_success_agrees_with_the_truth_on_a_seeded_episode():
-    config = load_task_config("peg_in_hole")
+    import dataclasses
+    # Starting 10-15 mm above the block top over the hole: a short episode.
+    config = dataclasses.replace(load_task_config("peg_in_hole"),
+                                 initial_min=[-0.002, -0.002, 0.14], initial_max=[0.002, 0.002, 0.145])
     episode = TaskEpisode("peg_in_hole", config, **TASKS["peg_in_hole"].perform_options())
     episode.reset(3)
     truth, measured = [], []
