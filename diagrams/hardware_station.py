@@ -63,6 +63,13 @@ class HardwareStation(Station):
     status_subscriber: object = None
     command_subscriber: object = None       # the rehearsal's simulated driver's
     rehearsal: bool = False
+    scenario_hardware: object = None        # the scenario's HardwareConfig
+    #: The robot's hand is on the hand channels (its controller is the hand's own).
+    hand: bool = False
+
+    @property
+    def has_fingers(self) -> bool:
+        return self.hand or self.finger_controller is not None
 
     def Sync(self, root_context) -> None:
         """A rehearsal after its plant's reset: drop the messages of before
@@ -84,16 +91,16 @@ class HardwareStation(Station):
         for sub in (self.status_subscriber, self.command_subscriber):
             sub.ExecuteInitializationEvents(sub.GetMyMutableContextFromRoot(root_context))
 
-    scenario_hardware: object = None
-
 
 def _width_gain(rows):
     return MatrixGain(np.asarray(rows, float))
 
 
-def AddPandaLcmInterface(builder, scenario: Scenario, lcm, lcm_system, *, dry_run=False):
-    """The robot side's LCM systems in ``builder``; returns a dict of the
-    ports to export (name -> port) and the gate and status subscriber."""
+def AddPandaLcmInterface(builder, scenario: Scenario, lcm, lcm_system, scene, *, dry_run=False):
+    """The robot side's LCM systems in ``builder`` (``scene``: the scene's
+    handles, for the controlled frame's model); returns the ports to export
+    (inputs: name -> ports, outputs: name -> port), the gate and the status
+    subscriber."""
     hw = scenario.hardware
     period = hw.control_period
     status_sub = builder.AddNamedSystem("panda_status_subscriber", LcmSubscriberSystem.Make(
@@ -107,7 +114,6 @@ def AddPandaLcmInterface(builder, scenario: Scenario, lcm, lcm_system, *, dry_ru
     builder.Connect(receiver.GetOutputPort("velocity_measured"), state.get_input_port(1))
     sender = builder.AddNamedSystem("panda_command_sender", PandaCommandSender(
         7, CONTROL_MODES[hw.control_mode]))
-    scene = _scene_handles(scenario)
     gate = builder.AddNamedSystem("panda_command_gate", PandaCommandGate(
         lcm, hw.arm_command_channel, MakeControllerPlant(scenario, scene), TOOL_FRAME,
         period=period, status_timeout=hw.status_timeout, workspace_min=hw.workspace_min,
@@ -173,16 +179,16 @@ def MakeHardwareStation(scenario: Scenario, meshcat=None, lcm=None,
     lcm = lcm if lcm is not None else DrakeLcm(scenario.hardware.lcm_url)
     builder = DiagramBuilder()
     lcm_system = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    scene = _scene_handles(scenario)
     inputs, outputs, gate, status_sub = AddPandaLcmInterface(
-        builder, scenario, lcm, lcm_system, dry_run=dry_run or scenario.hardware.dry_run)
+        builder, scenario, lcm, lcm_system, scene, dry_run=dry_run or scenario.hardware.dry_run)
     _export(builder, inputs, outputs)
     diagram = builder.Build()
     diagram.set_name("hardware_station")
-    fingers = isinstance(scenario.grasp, FingerGrasp)
-    return HardwareStation(diagram, None, None, None, _scene_handles(scenario),
-                           True if fingers else None, robot_compensates_gravity=
+    return HardwareStation(diagram, None, None, None, scene, None, robot_compensates_gravity=
                            scenario.hardware.robot_compensates_gravity, lcm=lcm, gate=gate,
-                           status_subscriber=status_sub, scenario_hardware=scenario.hardware)
+                           status_subscriber=status_sub, scenario_hardware=scenario.hardware,
+                           hand=isinstance(scenario.grasp, FingerGrasp))
 
 
 def MakeRehearsalStation(scenario: Scenario, meshcat=None, dry_run: bool = False) -> HardwareStation:
@@ -199,9 +205,10 @@ def MakeRehearsalStation(scenario: Scenario, meshcat=None, dry_run: bool = False
     lcm = DrakeLcm("memq://")
     builder = DiagramBuilder()
     lcm_system = builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
-    inputs, outputs, gate, status_sub = AddPandaLcmInterface(
-        builder, scenario, lcm, lcm_system, dry_run=dry_run or scenario.hardware.dry_run)
     driver = AddSimDriver(builder, scenario, lcm, lcm_system, meshcat=meshcat)
+    inputs, outputs, gate, status_sub = AddPandaLcmInterface(
+        builder, scenario, lcm, lcm_system, driver.station.scene,
+        dry_run=dry_run or scenario.hardware.dry_run)
     sim = driver.station_system
     for name in ("object_state", "object_contact_forces", "body_poses", "contact_results",
                  "plant_state", "query_object"):

@@ -95,7 +95,10 @@ class CartesianImpedanceController(LeafSystem):
     optional, zero when not connected).
     Outputs: ``tau`` (7 Nm, the held command), ``diagnostics`` (pose error 6,
     unsaturated torque 7, saturation flags 7, max |tau| / limit), ``X_WC``
-    (the controlled frame's pose from the measured joints and the grasp model)."""
+    (the controlled frame's pose from the measured joints and the grasp model).
+
+    ``gravity=False`` omits the g(q) term, where the robot compensates gravity
+    itself (a Panda in torque mode: the hardware station says so)."""
 
     def __init__(self, controller_plant, frame_name: str = "P", *,
                  stiffness=(600, 600, 600, 1600, 1600, 1600),
