@@ -42,5 +42,7 @@ def MeasuredSuccess(episode) -> bool:
         stack.controller.GetMyContextFromRoot(episode.context))
     system.GetInputPort("X_WC").FixValue(context, X_WC)
     if system.HasInputPort("gripper_state"):
-        system.GetInputPort("gripper_state").FixValue(context, episode.port("gripper_state"))
+        station = stack.station_system
+        system.GetInputPort("gripper_state").FixValue(context, station.GetOutputPort(
+            "gripper_state").Eval(station.GetMyContextFromRoot(episode.context)))
     return bool(system.GetOutputPort("success").Eval(context)[0])
