@@ -12,8 +12,10 @@ pick_and_place and screw (see docs/hardware.md)."""
 
 from models.scenes.peg_hole import X_WH
 
-#: How far the pads may have closed below the peg's diameter while holding it (m).
-PAD_SQUEEZE = 0.002
+#: How far the pads may have closed below the peg's diameter while holding it
+#: (m): the simulated pads squeeze a 50 mm peg to 47.5 mm at 60 N (measured,
+#: docs/hardware.md); a hand that lost the peg closes to 0.
+PAD_SQUEEZE = 0.005
 
 
 def MeasuredSuccessSystem(task: str, task_diagram, config):
