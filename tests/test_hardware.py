@@ -209,3 +209,31 @@ def test_zero_command_with_the_driver_compensating_gravity_holds_still():
     g = driver.torque_driver.gravity_compensation(tc)
     assert np.abs(g).max() > 10.0                    # the arm would fall without it (Nm)
     np.testing.assert_allclose(plant.GetPositions(pc, panda)[:7], q0, atol=2e-3)
+
+
+def test_driver_applies_fresh_commands_and_damps_once_they_expire():
+    """franka_driver's torque mode: a fresh command plus the robot's gravity
+    compensation; older than --expire_sec, gravity compensation and damping."""
+    from diagrams.station import AddStationPlant
+    from systems.hardware.franka_torque_driver import EXPIRED_DAMPING, FrankaTorqueDriver
+    scenario = Scenario(scene=PegHoleScene())
+    plant = MakeControllerPlant(scenario, AddStationPlant(DiagramBuilder(), scenario)[3])
+    driver = FrankaTorqueDriver(plant, expire_sec=0.05)
+    context = driver.CreateDefaultContext()
+    v = np.array([0.1, -0.2, 0.3, -0.1, 0.2, -0.3, 0.4])                 # rad/s
+    driver.GetInputPort("panda_state").FixValue(context, np.concatenate([Q, v]))
+    msg = lcmt_panda_command()
+    msg.utime, msg.num_joint_torque = 1_000_000, 7                       # stamped at t = 1 s
+    msg.joint_torque = [1.0, 2.0, 3.0, 4.0, 0.5, 0.25, 0.125]
+    msg.control_mode_expected = lcmt_panda_status.CONTROL_MODE_TORQUE
+    driver.GetInputPort("lcmt_panda_command").FixValue(context, msg)
+    pc = plant.CreateDefaultContext()
+    plant.SetPositions(pc, Q)
+    g = -plant.CalcGravityGeneralizedForces(pc)
+    context.SetTime(1.04)                                                 # 40 ms old: fresh
+    np.testing.assert_allclose(driver.GetOutputPort("actuation").Eval(context),
+                               np.array(msg.joint_torque) + g, atol=1e-9)
+    context.SetTime(1.06)                                                 # 60 ms old: expired
+    np.testing.assert_allclose(driver.GetOutputPort("actuation").Eval(context),
+                               -np.array(EXPIRED_DAMPING) * v + g, atol=1e-9)
+    assert driver.GetOutputPort("command_ok").Eval(context)[0] == 0
