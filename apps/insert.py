@@ -30,7 +30,9 @@ def build_parser():
     p = ArgumentParser(prog="python -m apps.insert", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", default="nominal",
-                   help="nominal (residual 0), spiral (scripted Archimedean search), or "
+                   help="nominal (residual 0), spiral (scripted Archimedean search), "
+                        "force_search (lift, move, press and read the contact moment: the "
+                        "scenario's force_search:, inside the Drake diagram), or "
                         "residual:PATH (a trained actor, run inside the Drake diagram); "
                         "a comma-separated list runs each on the same seeds")
     p.add_argument("--episodes", type=positive_int, default=20, help="number of episodes (default 20)")
@@ -101,11 +103,16 @@ def make_policy(name, config):
         return NominalPolicy()
     if name == "nominal":
         return NominalPolicy()
+    if name == "force_search":          # computed inside the diagram
+        if config.mixer.mode != "region":
+            raise UsageError("--policy force_search acts through the region mixer: "
+                             "--mixer region")
+        return None
     if name == "spiral":
         return checked("--scenario (spiral)", lambda: SpiralSearchPolicy(
             lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
             **dataclasses.asdict(config.spiral)))
-    raise UsageError(f"unknown policy {name!r}: use nominal or spiral")
+    raise UsageError(f"unknown policy {name!r}: use nominal, spiral or force_search")
 
 
 FRICTION = {"small": 0.3, "big": 1.0}
@@ -166,6 +173,9 @@ def run_policy(args, name, meshcat=None):
     actor = load_residual(name)
     config = observing(make_task_config(args), actor)
     options = {} if actor is None or actor.history > 1 else {"residual_actor": actor}
+    if name == "force_search":
+        from diagrams.peg_force_search import searching
+        config, options = searching(config), {"force_search": True}
     records, interrupted = run_episodes(
         "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
         meshcat=meshcat, record=args.record, desc=name.split("/")[-1],

@@ -11,6 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.kinematics import SolvePoseIK
+from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
@@ -99,6 +100,7 @@ class PegInHoleConfig:
     nominal: NominalConfig = field(default_factory=NominalConfig)
     mixer: MixerConfig = field(default_factory=MixerConfig)
     spiral: SpiralConfig = field(default_factory=SpiralConfig)
+    force_search: ForceSearchConfig = field(default_factory=ForceSearchConfig)
     observation: ObservationConfig = field(default_factory=ObservationConfig)
     success_tolerance: float = 0.005
     horizon: int = 60
@@ -115,6 +117,7 @@ class PegInHoleConfig:
     def validate(self) -> "PegInHoleConfig":
         check_scenario(self, PegHoleScene)
         self.observation.validate()
+        self.force_search.validate()
         s = self.spiral
         require(self, min(s.pitch, s.arc_step, s.max_radius, s.inside_depth) > 0, "spiral",
                 "pitch, arc_step, max_radius and inside_depth must be positive (m)")
@@ -138,9 +141,11 @@ class PegInHoleDiagram(TaskDiagram):
     nominal: NominalRegionPolicy = None
     mixer: LambdaMixer = None
     residual: object = None
+    search: object = None
 
 
-def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) -> PegInHoleDiagram:
+def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
+                  force_search: bool = False) -> PegInHoleDiagram:
     """Input ``a_l`` (6, residual action in [-1, 1]) unless ``residual_actor``
     (a models.residual_actor.ResidualActor) is given: then a ResidualPolicy
     system computes a_l from the observations inside the diagram. Outputs
@@ -148,7 +153,8 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
     ``F_C_W`` (with the wrench observation), ``reward``, ``success``, ``done``, ``slipped``,
     ``lambda``, ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``,
     ``contact_results``, ``panda_state``, ``tau``. One learning step is one
-    sub-stepper plan."""
+    sub-stepper plan. With ``force_search`` the force-guided search
+    (diagrams.peg_force_search) computes a_l inside the diagram instead."""
     config = dataclasses.replace(config).validate()
     scene = config.scene
     builder = DiagramBuilder()
@@ -194,8 +200,15 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
         squeeze = builder.AddNamedSystem("gripper_squeeze", ConstantVectorSource(
             [0.0, config.scenario.grasp.max_force]))
         builder.Connect(squeeze.get_output_port(), station.GetInputPort("gripper_command"))
-    residual = None
-    if residual_actor is None:
+    residual = search = None
+    if force_search:
+        if residual_actor is not None:
+            raise ValueError("one of residual_actor and force_search")
+        search = AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer,
+                                      substepper)
+        builder.ExportOutput(search.GetOutputPort("a_l"), "a_l")
+        builder.ExportOutput(search.GetOutputPort("phase"), "phase")
+    elif residual_actor is None:
         builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
     else:
         from systems.peg_in_hole.residual_policy import ResidualPolicy
@@ -221,7 +234,8 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
     diagram, visualizer = FinishTaskDiagram(builder, stack, config.scenario, meshcat,
                                             "peg_in_hole")
     return PegInHoleDiagram(diagram=diagram, stack=stack, visualizer=visualizer,
-                            observer=observer, nominal=nominal, mixer=mixer, residual=residual)
+                            observer=observer, nominal=nominal, mixer=mixer, residual=residual,
+                            search=search)
 
 
 def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:

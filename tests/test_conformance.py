@@ -23,6 +23,7 @@ from systems.control.cartesian_impedance_controller import CartesianImpedanceCon
 from systems.control.external_wrench_estimator import ExternalWrenchEstimator
 from systems.control.finger_controller import FingerController
 from systems.control.trajectory_substepper import TrajectorySubstepper
+from systems.peg_in_hole.force_guided_search import LANDING, ForceGuidedSearch, SearchGeometry
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
 from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
@@ -68,6 +69,15 @@ def _check_nominal(system, context):
     assert np.linalg.norm(system.GetOutputPort("a_n").Eval(context)) > 0   # it moves
 
 
+def _check_force_search(system, context):
+    # Region III, 10 mm above the block top, no nominal proposal, the step
+    # done at every tick: it has started landing, and the landing step (1.5 mm
+    # below the top, 11.5 mm away, clipped to 10 mm) asks the mixer for
+    # 10 mm / ((1 - 0.5) 10 mm) = 2, clipped to -1, downward.
+    assert system.GetOutputPort("phase").Eval(context)[0] == LANDING
+    np.testing.assert_allclose(system.GetOutputPort("a_l").Eval(context), [0, 0, -1, 0, 0, 0])
+
+
 def _check_wrench_estimator(system, context):
     # No contact force, a load of mass m the model expects to weigh on the
     # joints: the estimate at C is m g upward, and (C on the load's axis
@@ -78,6 +88,14 @@ def _check_wrench_estimator(system, context):
 
 
 CASES = {
+    ForceGuidedSearch: (
+        lambda: ForceGuidedSearch(SearchGeometry(top=0.13, lam=0.5, inserted_below=0.12,
+                                                 max_translation=0.01, continue_threshold=0.003)),
+        {"observations": np.r_[np.zeros(7), 0.0, 0.0, 0.14, np.zeros(8)], "a_n": np.zeros(6),
+         "region": [3], "step_done": [1]},
+        {"a_l": 6, "phase": 1, "probes": 1}, {("observations", "a_l"): True,
+                                               ("step_done", "a_l"): False},
+        _check_force_search),
     ExternalWrenchEstimator: (
         lambda: ExternalWrenchEstimator(PLANT, TOOL_FRAME, load_body="payload",
                                         load_weight_in_contact=True),

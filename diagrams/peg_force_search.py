@@ -1,0 +1,72 @@
+"""The force-guided search in the peg-in-hole diagram: its typed config (the
+scenario file's ``force_search:``) and the builder step that adds it where the
+residual acts (systems.peg_in_hole.force_guided_search)."""
+
+import dataclasses
+from dataclasses import dataclass
+
+from systems.peg_in_hole.force_guided_search import ForceGuidedSearch, SearchGeometry
+
+
+@dataclass
+class ForceSearchConfig:
+    """Parameters of ForceGuidedSearch (m, N; see its docstring). Defaults:
+    tuned on validation seeds in the tight condition (docs/hard_residual.md)."""
+    touch_depth: float = 0.0015
+    lift: float = 0.001
+    press_depth: float = 0.0015
+    contact_force: float = 3.0
+    search_radius: float = 0.0085
+    grid: float = 0.0003
+    cone: float = 1.66
+    sharp_cone: float = 0.15
+    flat_tilt: float = 0.0003
+    clearance: float = 0.0005
+    drop_depth: float = 0.0015
+    insert_step: float = 0.006
+    max_presses: int = 30
+
+    def validate(self) -> "ForceSearchConfig":
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not v > 0:
+                raise ValueError(f"ForceSearchConfig.{f.name} = {v!r}: must be positive")
+        if max(self.cone, self.sharp_cone) > 3.1416:
+            raise ValueError("ForceSearchConfig.cone and sharp_cone must be at most pi (rad)")
+        if int(self.max_presses) != self.max_presses:
+            raise ValueError("ForceSearchConfig.max_presses must be an integer")
+        return self
+
+
+def searching(config):
+    """The task config observing what the search reads (the wrench and the tilt)."""
+    observation = dataclasses.replace(config.observation, wrench=True, tilt=True, history=1)
+    return dataclasses.replace(config, observation=observation).validate()
+
+
+def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, substepper):
+    """Add the search (config: a PegInHoleConfig observing wrench and tilt, its
+    mixer in region mode) and wire it: the observer's observations, the
+    nominal's proposal and region, the sub-stepper's step_done in; its a_l
+    into the mixer. Returns the system."""
+    o, m = config.observation, config.mixer
+    if not (o.wrench and o.tilt and o.history == 1):
+        raise ValueError("the force search reads the wrench and the tilt: the task must "
+                         "observe them (diagrams.peg_force_search.searching)")
+    if m.mode != "region":
+        raise ValueError(f"the force search acts through the region mixer (mode {m.mode!r})")
+    s, c = config.scenario.substepper, config.force_search.validate()
+    geometry = SearchGeometry(
+        top=scene.hole_depth, lam=m.lam,
+        inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0
+                        else -float("inf")),
+        max_translation=s.max_translation, continue_threshold=s.continue_threshold)
+    search = builder.AddNamedSystem("force_search", ForceGuidedSearch(
+        geometry, time_step=config.scenario.plant_config.time_step,
+        **dataclasses.asdict(c)))
+    builder.Connect(observer.GetOutputPort("observations"), search.GetInputPort("observations"))
+    builder.Connect(nominal.GetOutputPort("a_n"), search.GetInputPort("a_n"))
+    builder.Connect(nominal.GetOutputPort("region"), search.GetInputPort("region"))
+    builder.Connect(substepper.GetOutputPort("step_done"), search.GetInputPort("step_done"))
+    builder.Connect(search.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
+    return search

@@ -1,0 +1,278 @@
+"""A force-guided search for tight peg-in-hole fits: lift, move, press, read
+the contact moment.
+
+It uses only what a real Panda has: the external wrench estimated from the
+joint torques (the observer's wrench components), the controlled frame's
+pose (P_g, P_t), the demonstration's hole estimate (the frame H in which the
+observer expresses them) and the peg's tilt in the hand. Nothing of the true
+hole enters: the system's only inputs are the observer's estimated-frame
+observations and the nominal policy's proposal.
+
+The physics it reads. A flat peg pressed on the block top beside the hole
+rests on the crescent of its bottom face that lies outside the hole, at the
+far side from the hole; the block's upward force f_z there has a moment about
+the peg bottom C of tau = p_CS x f, so the horizontal moment is perpendicular
+to the direction u from the peg to the hole: u = (tau_y, -tau_x) / |tau_xy|
+(the moment arm is close to the peg radius for every offset, so the moment
+gives the direction, not the distance). The hole is found by a cutting-plane
+search over the disk of the estimate's error: each probe lifts the peg off
+the surface while it moves (dragged over the rim a pressed peg sticks, tilts
+and slips in the hand), presses once in place, and reads the moment again;
+each reading cuts the disk of candidate hole centres (a peg that tilts in
+the hand rests on a tip of the crescent, up to about 80 degrees off the far
+side, so a reading is a half-plane, not a line). A peg within the clearance
+of the axis drops: the press then finds it below the surface and the search
+pushes it in; below ``inserted_depth`` the nominal descent drives alone.
+
+One decision a learning step: the output ``a_l`` is the command for the step
+that starts now, a pure function of the state and the inputs; a periodic
+update at the sub-stepper's tick advances the state with the same decision
+when the sub-stepper reports its plan done (it then starts the next plan with
+this output).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.peg_in_hole.nominal_region_policy import REGION_III
+from systems.peg_in_hole.peg_hole_observer import observation_size
+
+# Phases (the state's first component).
+APPROACH, LANDING, MOVED, PRESSED, INSERT = 0, 1, 2, 3, 4
+PHASE_NAMES = ("approach", "landing", "moved", "pressed", "insert")
+# State: phase, probe target (x, y in H, m), contact height of the peg bottom
+# (m in H; nan before contact), presses read, then per press the peg bottom's
+# position (x, y in H, m), the hole direction read there (x, y) and the cosine
+# of the cone about it in which the hole lies.
+_HEAD = 5
+
+
+@dataclass(frozen=True)
+class SearchGeometry:
+    """What the search takes from the rest of the task's config: the block top
+    height in H (the hole depth, m), the mixer's lambda in region III, the
+    height below which the mixer lets the nominal drive alone (m in H), the
+    sub-stepper's largest translation per step and its continue threshold (m)."""
+    top: float
+    lam: float
+    inserted_below: float
+    max_translation: float
+    continue_threshold: float
+
+
+class ForceGuidedSearch(LeafSystem):
+    """Inputs: ``observations`` (18: P_t 3, Q_t 4, P_g 3 in the estimated hole
+    frame H (m), the force on the peg 3 (N) and the moment about the peg
+    bottom C 3 (N m) in H, the tilt of the peg in the hand 2; the layout of
+    PegHoleObserver with wrench and tilt), ``a_n`` (6, the nominal's proposal,
+    m and rad in H), ``region`` (1), ``step_done`` (1, the sub-stepper's plan
+    over: a new learning step starts at this tick).
+    Outputs: ``a_l`` (6, in [-1, 1], the residual input of the region mixer,
+    computed so that the mixed step reaches the search's goal), ``phase`` (1,
+    see PHASE_NAMES), ``probes`` (1, presses read on the block).
+
+    Where the hole may be: a grid of candidate centres (``grid`` m apart) in
+    the disk of ``search_radius`` (m) about the estimate. Each press on the
+    block at c that reads the direction u keeps the candidates h within
+    ``cone`` (rad) of u seen from c (the crescent's contact lies within 90
+    degrees of the far side for offsets up to about 7 mm, however the peg
+    tilts in the hand), and rules out those within ``clearance`` (m) of c (the
+    peg would have dropped). The next probe goes to the centroid of the
+    candidates that break the fewest of these.
+
+    ``geometry``: a SearchGeometry. Parameters (m, N): ``touch_depth`` below
+    the block top the landing step aims at; ``lift`` above the contact
+    height while a probe moves; ``press_depth`` below the contact height a
+    probe aims at; ``contact_force`` (N) of upward force that counts as
+    resting on the block; ``drop_depth`` below the contact height at which the
+    peg is in the hole; ``insert_step`` per step down in the hole;
+    ``max_presses`` read at most; ``time_step`` (s) of the sub-stepper's tick."""
+
+    def __init__(self, geometry: SearchGeometry, *, touch_depth: float = 0.0015,
+                 lift: float = 0.001, press_depth: float = 0.0015,
+                 contact_force: float = 3.0, search_radius: float = 0.0085,
+                 grid: float = 0.0003, cone: float = 1.66, sharp_cone: float = 0.15,
+                 flat_tilt: float = 0.0003, clearance: float = 0.0005,
+                 drop_depth: float = 0.0015, insert_step: float = 0.006,
+                 max_presses: int = 30, time_step: float = 0.001):
+        super().__init__()
+        for name, value in dict(touch_depth=touch_depth, lift=lift, press_depth=press_depth,
+                                contact_force=contact_force, search_radius=search_radius,
+                                grid=grid, cone=cone, sharp_cone=sharp_cone,
+                                flat_tilt=flat_tilt, clearance=clearance,
+                                drop_depth=drop_depth, insert_step=insert_step,
+                                time_step=time_step).items():
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} = {value}: must be positive")
+        if int(max_presses) != max_presses or max_presses < 1:
+            raise ValueError("max_presses must be a positive integer")
+        if not 0 <= geometry.lam < 1:
+            raise ValueError("the mixer's lambda in region III must be in [0, 1) for the "
+                             "search to act")
+        if max(cone, sharp_cone) > np.pi:
+            raise ValueError("cone and sharp_cone must be at most pi (rad)")
+        self._g = geometry
+        self._touch, self._lift, self._press = touch_depth, lift, press_depth
+        self._contact, self._drop, self._insert = contact_force, drop_depth, insert_step
+        self._cos_cone, self._cos_sharp = float(np.cos(cone)), float(np.cos(sharp_cone))
+        self._flat, self._clearance = float(flat_tilt), float(clearance)
+        self._max = int(max_presses)
+        n = int(np.floor(search_radius / grid))
+        xy = np.stack(np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1)), -1).reshape(-1, 2)
+        xy = xy * grid
+        self._candidates = xy[np.hypot(xy[:, 0], xy[:, 1]) <= search_radius]
+        self._obs = self.DeclareVectorInputPort("observations", observation_size(True, True))
+        self._a_n = self.DeclareVectorInputPort("a_n", 6)
+        self._region = self.DeclareVectorInputPort("region", 1)
+        self._done = self.DeclareVectorInputPort("step_done", 1)
+        self._state = self.DeclareDiscreteState(self.initial_state())
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=time_step, offset_sec=0.0,
+                                                update=self._Update)
+        self.DeclareVectorOutputPort("a_l", 6, self._CalcAction, prerequisites_of_calc={
+            self.discrete_state_ticket(self._state), self._obs.ticket(), self._a_n.ticket(),
+            self._region.ticket()})
+        self.DeclareVectorOutputPort(
+            "phase", 1, lambda c, out: out.SetFromVector([self._x(c)[0]]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareVectorOutputPort(
+            "probes", 1, lambda c, out: out.SetFromVector([self._x(c)[4]]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+
+    def initial_state(self) -> np.ndarray:
+        x = np.zeros(_HEAD + 5 * self._max)
+        x[0], x[3] = APPROACH, np.nan
+        return x
+
+    # -- the decision ---------------------------------------------------------
+
+    @staticmethod
+    def hole_direction(torque_H, force_H):
+        """Unit direction (x, y in H) from the peg to the hole read from the
+        moment about C of an upward rim force, or None without one."""
+        tau = np.array([torque_H[1], -torque_H[0]])
+        n = float(np.linalg.norm(tau))
+        if force_H[2] <= 0 or n < 1e-9:
+            return None
+        return tau / n
+
+    def presses(self, x) -> np.ndarray:
+        """The presses read so far: rows (c_x, c_y, u_x, u_y, cos of the
+        cone) in H."""
+        k = int(x[4])
+        return np.asarray(x[_HEAD:_HEAD + 5 * k], float).reshape(k, 5)
+
+    def next_probe(self, x) -> np.ndarray:
+        """Centroid (x, y in H, m) of the candidate hole centres that break the
+        fewest of the presses' constraints."""
+        h = self._candidates
+        broken = np.zeros(len(h))
+        for c_x, c_y, u_x, u_y, cos_cone in self.presses(x):
+            d = h - [c_x, c_y]
+            r = np.hypot(d[:, 0], d[:, 1])
+            broken += (d @ [u_x, u_y] < cos_cone * r) | (r < self._clearance)
+        best = h[broken == broken.min()]
+        return best.mean(axis=0)
+
+    def decide(self, x, obs, a_n, region):
+        """(a_l, next state) for the step that starts now, from the state x
+        and the inputs: the whole policy, a pure function."""
+        x = np.array(x, float)
+        P_t, P_g = obs[:3], obs[7:10]
+        f, tau, tilt = obs[10:13], obs[13:16], obs[16:18]
+        phase = int(x[0])
+        z = P_g[2]
+        g = self._g
+        if z < g.inserted_below or (phase == APPROACH and region != REGION_III):
+            return np.zeros(6), x                       # the nominal drives alone
+        touching = f[2] > self._contact
+        if phase == APPROACH:
+            x[0] = LANDING
+            goal = np.array([0.0, 0.0, g.top - self._touch])
+        elif phase == LANDING:
+            if touching:
+                x[3] = z
+                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
+            if z < g.top - self._drop:                  # went straight in
+                return self._insert_step(x, P_t, P_g, a_n)
+            goal = np.array([x[1], x[2], min(g.top - self._touch,
+                                              self.start(P_t, P_g)[2] - self._touch)])
+        elif phase == MOVED:
+            x[0] = PRESSED
+            goal = np.array([x[1], x[2], x[3] - self._press])
+        elif phase == PRESSED:
+            if z < x[3] - self._drop:
+                return self._insert_step(x, P_t, P_g, a_n)
+            if touching:
+                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
+            # Pressed below the block top without its support: in the hole.
+            return self._insert_step(x, P_t, P_g, a_n)
+        else:
+            return self._insert_step(x, P_t, P_g, a_n)
+        return self.residual(goal, P_t, P_g, a_n), x
+
+    def _after_press(self, x, P_t, P_g, f, tau, tilt, a_n):
+        """At rest on the block after a press: record it, lift and move to the
+        next probe."""
+        u = self.hole_direction(tau, f)
+        k = int(x[4])
+        if u is not None:
+            if k == self._max:                          # forget the oldest
+                x[_HEAD:-5] = x[_HEAD + 5:]
+                k -= 1
+            flat = np.linalg.norm(tilt) < self._flat
+            x[_HEAD + 5 * k:_HEAD + 5 * k + 5] = [
+                P_g[0], P_g[1], u[0], u[1], self._cos_sharp if flat else self._cos_cone]
+            x[4] = k + 1
+        x[1:3] = self.next_probe(x)
+        x[0] = MOVED
+        goal = np.array([x[1], x[2], x[3] + self._lift])
+        return self.residual(goal, P_t, P_g, a_n), x
+
+    def _insert_step(self, x, P_t, P_g, a_n):
+        x[0] = INSERT
+        S = self.start(P_t, P_g)
+        goal = np.array([S[0], S[1], S[2] - self._insert])
+        return self.residual(goal, P_t, P_g, a_n), x
+
+    def start(self, P_t, P_g):
+        """Where the sub-stepper starts the next plan (m in H): the last goal
+        while the peg tracks it within the continue threshold, else the
+        measured pose."""
+        P_g = np.asarray(P_g, float)
+        return P_g + P_t if np.linalg.norm(P_t) < self._g.continue_threshold else P_g
+
+    def residual(self, goal, P_t, P_g, a_n) -> np.ndarray:
+        """a_l in [-1, 1] such that the mixed step lambda a_n + (1 - lambda)
+        a_l s (region III, above the inserted depth) moves the plan's start to
+        ``goal`` (m in H), as far as the sub-stepper's limit and the range of
+        a_l allow."""
+        g = self._g
+        d = np.asarray(goal, float) - self.start(P_t, P_g)
+        n = float(np.linalg.norm(d))
+        if n > g.max_translation:
+            d *= g.max_translation / n
+        base = g.lam * np.asarray(a_n[:3], float)
+        a = np.zeros(6)
+        a[:3] = np.clip((d - base) / ((1.0 - g.lam) * g.max_translation), -1.0, 1.0)
+        return a
+
+    # -- Drake ----------------------------------------------------------------
+
+    def _x(self, context):
+        return context.get_discrete_state(self._state).get_value()
+
+    def _decision(self, context):
+        return self.decide(self._x(context), self._obs.Eval(context), self._a_n.Eval(context),
+                           int(round(self._region.Eval(context)[0])))
+
+    def _CalcAction(self, context, output: BasicVector):
+        output.SetFromVector(self._decision(context)[0])
+
+    def _Update(self, context, discrete_state):
+        if self._done.Eval(context)[0] < 0.5:
+            return
+        discrete_state.set_value(self._state, self._decision(context)[1])
