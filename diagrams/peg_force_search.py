@@ -38,6 +38,17 @@ class ForceSearchConfig:
         return self
 
 
+def pivot_length(config) -> float:
+    """Distance (m) from the peg bottom to the fingers' pads' centre along the
+    peg, about which a peg held by friction tilts in the hand; 0 when welded."""
+    from diagrams.scenario import FingerGrasp
+    from models.panda import FINGERTIP_Z
+    from models.scenes.peg_hole import PEG_TOP_IN_HAND_Z
+    if not isinstance(config.scenario.grasp, FingerGrasp):
+        return 0.0
+    return PEG_TOP_IN_HAND_Z + config.scene.peg_length - FINGERTIP_Z
+
+
 def searching(config):
     """The task config observing what the search reads (the wrench and the tilt)."""
     observation = dataclasses.replace(config.observation, wrench=True, tilt=True, history=1)
@@ -57,7 +68,7 @@ def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, subst
         raise ValueError(f"the force search acts through the region mixer (mode {m.mode!r})")
     s, c = config.scenario.substepper, config.force_search.validate()
     geometry = SearchGeometry(
-        top=scene.hole_depth, lam=m.lam,
+        top=scene.hole_depth, lam=m.lam, pivot_length=pivot_length(config),
         inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0
                         else -float("inf")),
         max_translation=s.max_translation, continue_threshold=s.continue_threshold)

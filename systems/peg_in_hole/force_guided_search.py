@@ -45,10 +45,11 @@ from systems.peg_in_hole.peg_hole_observer import observation_size
 APPROACH, LANDING, MOVED, PRESSED, INSERT = 0, 1, 2, 3, 4
 PHASE_NAMES = ("approach", "landing", "moved", "pressed", "insert")
 # State: phase, probe target (x, y in H, m), contact height of the peg bottom
-# (m in H; nan before contact), presses read, then per press the peg bottom's
+# (m in H; nan before contact), presses read, the height at the last step
+# in the hole (m in H), then per press the peg bottom's
 # position (x, y in H, m), the hole direction read there (x, y) and the cosine
 # of the cone about it in which the hole lies.
-_HEAD = 5
+_HEAD = 6
 
 
 @dataclass(frozen=True)
@@ -56,12 +57,17 @@ class SearchGeometry:
     """What the search takes from the rest of the task's config: the block top
     height in H (the hole depth, m), the mixer's lambda in region III, the
     height below which the mixer lets the nominal drive alone (m in H), the
-    sub-stepper's largest translation per step and its continue threshold (m)."""
+    sub-stepper's largest translation per step and its continue threshold (m),
+    and the distance (m) from the peg bottom to where it pivots when it tilts in
+    the hand (the fingers' pads; 0 for a welded peg): a tilt t (the horizontal
+    components of the peg axis, pointing from the bottom to the hand, less the
+    model's) puts the bottom at -pivot_length t from the model's."""
     top: float
     lam: float
     inserted_below: float
     max_translation: float
     continue_threshold: float
+    pivot_length: float = 0.0
 
 
 class ForceGuidedSearch(LeafSystem):
@@ -183,6 +189,7 @@ class ForceGuidedSearch(LeafSystem):
         x = np.array(x, float)
         P_t, P_g = obs[:3], obs[7:10]
         f, tau, tilt = obs[10:13], obs[13:16], obs[16:18]
+        shift = -self._g.pivot_length * np.asarray(tilt, float)   # bottom - model, x y
         phase = int(x[0])
         z = P_g[2]
         g = self._g
@@ -198,26 +205,33 @@ class ForceGuidedSearch(LeafSystem):
                 return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
             if z < g.top - self._drop:                  # went straight in
                 return self._insert_step(x, P_t, P_g, a_n)
-            goal = np.array([x[1], x[2], min(g.top - self._touch,
-                                              self.start(P_t, P_g)[2] - self._touch)])
+            goal = np.array([x[1] - shift[0], x[2] - shift[1],
+                             min(g.top - self._touch, self.start(P_t, P_g)[2] - self._touch)])
         elif phase == MOVED:
             x[0] = PRESSED
-            goal = np.array([x[1], x[2], x[3] - self._press])
+            goal = np.array([x[1] - shift[0], x[2] - shift[1], x[3] - self._press])
         elif phase == PRESSED:
             if z < x[3] - self._drop:
                 return self._insert_step(x, P_t, P_g, a_n)
             if touching:
                 return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
-            # Pressed below the block top without its support: in the hole.
-            return self._insert_step(x, P_t, P_g, a_n)
+            # No support and not down: press further in place.
+            goal = np.array([x[1] - shift[0], x[2] - shift[1],
+                             self.start(P_t, P_g)[2] - self._press])
+        elif z > x[5] - self._drop and touching:       # in the hole but stuck: probe again
+            x[0] = MOVED
+            goal = np.array([x[1] - shift[0], x[2] - shift[1], x[3] + self._lift])
         else:
             return self._insert_step(x, P_t, P_g, a_n)
         return self.residual(goal, P_t, P_g, a_n), x
 
     def _after_press(self, x, P_t, P_g, f, tau, tilt, a_n):
         """At rest on the block after a press: record it, lift and move to the
-        next probe."""
-        u = self.hole_direction(tau, f)
+        next probe (the peg bottom, where the tilt puts it, at the probe)."""
+        shift = -self._g.pivot_length * np.asarray(tilt, float)
+        # The moment about the bottom B = C + shift: tau_B = tau_C + (C - B) x f.
+        tau_B = np.asarray(tau, float) + np.cross(np.r_[-shift, 0.0], f)
+        u = self.hole_direction(tau_B, f)
         k = int(x[4])
         if u is not None:
             if k == self._max:                          # forget the oldest
@@ -225,15 +239,16 @@ class ForceGuidedSearch(LeafSystem):
                 k -= 1
             flat = np.linalg.norm(tilt) < self._flat
             x[_HEAD + 5 * k:_HEAD + 5 * k + 5] = [
-                P_g[0], P_g[1], u[0], u[1], self._cos_sharp if flat else self._cos_cone]
+                P_g[0] + shift[0], P_g[1] + shift[1], u[0], u[1],
+                self._cos_sharp if flat else self._cos_cone]
             x[4] = k + 1
         x[1:3] = self.next_probe(x)
         x[0] = MOVED
-        goal = np.array([x[1], x[2], x[3] + self._lift])
+        goal = np.array([x[1] - shift[0], x[2] - shift[1], x[3] + self._lift])
         return self.residual(goal, P_t, P_g, a_n), x
 
     def _insert_step(self, x, P_t, P_g, a_n):
-        x[0] = INSERT
+        x[0], x[5] = INSERT, P_g[2]
         S = self.start(P_t, P_g)
         goal = np.array([S[0], S[1], S[2] - self._insert])
         return self.residual(goal, P_t, P_g, a_n), x
