@@ -14,11 +14,11 @@ class ForceSearchConfig:
     tuned on validation seeds in the tight condition (docs/hard_residual.md)."""
     touch_depth: float = 0.0015
     lift: float = 0.001
-    press_depth: float = 0.0015
+    press_depth: float = 0.001
     contact_force: float = 3.0
     search_radius: float = 0.0085
     grid: float = 0.0003
-    cone: float = 1.66
+    cone: float = 1.75
     sharp_cone: float = 0.15
     flat_tilt: float = 0.0003
     clearance: float = 0.0005

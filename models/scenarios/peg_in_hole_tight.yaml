@@ -22,3 +22,19 @@ spiral:
   max_radius: 0.012
   inside_depth: 0.002
   lift: 0.0
+# The force-guided search (--policy force_search; diagrams.peg_force_search),
+# tuned on validation seeds 200000-200009 (docs/hard_residual.md).
+force_search:
+  touch_depth: 0.0015
+  lift: 0.001
+  press_depth: 0.001
+  contact_force: 3.0
+  search_radius: 0.0085
+  grid: 0.0003
+  cone: 1.75
+  sharp_cone: 0.15
+  flat_tilt: 0.0003
+  clearance: 0.0005
+  drop_depth: 0.0015
+  insert_step: 0.006
+  max_presses: 30

@@ -99,9 +99,9 @@ class ForceGuidedSearch(LeafSystem):
     ``max_presses`` read at most; ``time_step`` (s) of the sub-stepper's tick."""
 
     def __init__(self, geometry: SearchGeometry, *, touch_depth: float = 0.0015,
-                 lift: float = 0.001, press_depth: float = 0.0015,
+                 lift: float = 0.001, press_depth: float = 0.001,
                  contact_force: float = 3.0, search_radius: float = 0.0085,
-                 grid: float = 0.0003, cone: float = 1.66, sharp_cone: float = 0.15,
+                 grid: float = 0.0003, cone: float = 1.75, sharp_cone: float = 0.15,
                  flat_tilt: float = 0.0003, clearance: float = 0.0005,
                  drop_depth: float = 0.0015, insert_step: float = 0.006,
                  max_presses: int = 30, time_step: float = 0.001):
@@ -215,7 +215,7 @@ class ForceGuidedSearch(LeafSystem):
                 return self._insert_step(x, P_t, P_g, a_n)
             if touching:
                 return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
-            # No support and not down: press further in place.
+            # No support and not down yet: press further in place.
             goal = np.array([x[1] - shift[0], x[2] - shift[1],
                              self.start(P_t, P_g)[2] - self._press])
         elif z > x[5] - self._drop and touching:       # in the hole but stuck: probe again
