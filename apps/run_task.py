@@ -44,6 +44,10 @@ def build_parser():
                    help="bound (rad) of the uniform yaw-estimate error")
     p.add_argument("--horizon", type=positive_int, default=None,
                    help="learning steps per episode")
+    p.add_argument("--policy", choices=["shipped", "force_search"], default="shipped",
+                   help="shipped: the task's own (peg_in_hole: the shipped residual); "
+                        "force_search: peg_in_hole's force-guided search (the scenario's "
+                        "force_search:)")
     add_workers_argument(p)
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--graphviz", metavar="PATH.dot", help="write the task's diagram as Graphviz")
@@ -76,6 +80,21 @@ def task_config(args):
         changes["horizon"] = args.horizon
     return checked("--pose-error/--yaw-error/--horizon",
                    lambda: dataclasses.replace(config, **changes).validate())
+
+
+def policy_options(args, config):
+    """(config, builder options) for --policy: the task's shipped policies
+    inside the diagram, or peg-in-hole's force search."""
+    from diagrams.tasks import TASKS
+    if args.policy == "shipped":
+        return config, TASKS[args.task].perform_options()
+    if args.task != "peg_in_hole":
+        raise UsageError(f"--policy {args.policy} is a peg_in_hole policy")
+    if config.mixer.mode != "region":
+        raise UsageError("--policy force_search acts through the region mixer (the scenario's "
+                         "mixer.mode: region)")
+    from diagrams.peg_force_search import searching
+    return checked("--scenario", searching, config), {"force_search": True}
 
 
 def summarize(records, interrupted=False) -> dict:
@@ -154,16 +173,18 @@ def main_impl(argv=None):
     prepare_output(args.graphviz, "--graphviz", suffixes=(".dot",))
     config = task_config(args)
     check_workers(args)
+    config, options = policy_options(args, config)
     if args.graphviz:
         from d2a_io import write_text
         from diagrams.tasks import TASKS
         write_text(args.graphviz,
-                   TASKS[args.task].make(config).diagram.GetGraphvizString(max_depth=1))
+                   TASKS[args.task].make(config, **options).diagram.GetGraphvizString(max_depth=1))
         print(f"wrote {args.graphviz}")
     meshcat = start_meshcat(args.host) if (args.meshcat or args.record) else None
     t0 = time.perf_counter()
     records, interrupted = run_episodes(args.task, config, args.episodes, args.seed,
-                                        meshcat=meshcat, record=args.record, workers=args.workers)
+                                        meshcat=meshcat, record=args.record, workers=args.workers,
+                                        **options)
     if not records:
         raise KeyboardInterrupt          # nothing finished: run_main exits 130
     summary = dict(task=args.task, seed=args.seed, wall_s=time.perf_counter() - t0,

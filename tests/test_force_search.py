@@ -236,3 +236,18 @@ def test_a_seeded_tight_episode_repeats_exactly():
     assert runs[0][0] == runs[1][0]
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     assert {LANDING, MOVED, PRESSED} <= set(runs[0][1][:, -1])     # it searched
+
+
+def test_insert_and_run_task_select_the_search_by_name(tmp_path, capsys):
+    import json
+    from apps import insert, run_task
+    from diagrams.tasks import SCENARIOS
+    tight = str(SCENARIOS / "peg_in_hole_tight.yaml")
+    assert insert.main(["--scenario", tight, "--policy", "force_search", "--episodes", "1",
+                        "--horizon", "2", "--json", str(tmp_path / "r.json")]) == 0
+    summary = json.loads((tmp_path / "r.json").read_text())
+    assert summary["policy"] == "force_search" and summary["records"][0]["steps"] == 2
+    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 1}
+    assert insert.main(["--policy", "force_search", "--mixer", "constant"]) == 2
+    assert run_task.main(["screw", "--policy", "force_search"]) == 2
+    assert "peg_in_hole policy" in capsys.readouterr().err
