@@ -6,7 +6,7 @@ joint torques (the observer's wrench components), the controlled frame's
 pose (P_g, P_t), the demonstration's hole estimate (the frame H in which the
 observer expresses them) and the peg's tilt in the hand. Nothing of the true
 hole enters: the system's only inputs are the observer's estimated-frame
-observations and the nominal policy's proposal.
+observations, the nominal policy's proposal and the sub-stepper's step_done.
 
 The physics it reads. A flat peg pressed on the block top beside the hole
 rests on the crescent of its bottom face that lies outside the hole, at the
@@ -88,7 +88,12 @@ class ForceGuidedSearch(LeafSystem):
     degrees of the far side for offsets up to about 7 mm, however the peg
     tilts in the hand), and rules out those within ``clearance`` (m) of c (the
     peg would have dropped). The next probe goes to the centroid of the
-    candidates that break the fewest of these.
+    candidates that break the fewest of these. A reading with the peg flat in
+    the hand (tilt under ``flat_tilt``, about sin of the angle) rests on the
+    crescent's whole arc: it keeps only the candidates within ``sharp_cone``
+    (rad). Presses are recorded, and the moment taken, at the peg bottom
+    where the tilt puts it (SearchGeometry.pivot_length), and probes aim that
+    bottom at their target.
 
     ``geometry``: a SearchGeometry. Parameters (m, N): ``touch_depth`` below
     the block top the landing step aims at; ``lift`` above the contact
