@@ -1,7 +1,9 @@
 """Seeded episodes of any registered task: one runner for every task.
 
 A learning step is one sub-stepper plan: the policies (and a residual, if the
-task's diagram takes one on its ``a_l`` input) act once per step."""
+task's diagram takes one on its ``a_l`` input) act once per step. What a step
+reports besides success is what the task declares (``TaskSpec.info``); the
+runner never looks for a port by name."""
 
 import time
 
@@ -23,7 +25,7 @@ class TaskEpisode:
         self.config = (config if config is not None else self.spec.config_type()).validate()
         self.task = self.spec.make(self.config, meshcat, **builder_options)
         self.diagram = self.task.diagram
-        self.takes_residual = self.diagram.HasInputPort("a_l")
+        self.takes_residual = self.task.takes_residual
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
         self._default = self.diagram.CreateDefaultContext()
@@ -31,6 +33,11 @@ class TaskEpisode:
         self._dt = self.config.scenario.plant_config.time_step
         self._outputs = {self.diagram.get_output_port(i).get_name()
                          for i in range(self.diagram.num_output_ports())}
+        declared = {p.port for p in self.spec.info} | (
+            {self.spec.observation_port} if self.spec.observation_port else set())
+        missing = sorted(declared - self._outputs)
+        if missing:
+            raise ValueError(f"the {task} diagram does not export its declared info ports {missing}")
         self.steps = 0
         self.drawn = {}
 
@@ -42,8 +49,8 @@ class TaskEpisode:
         return name in self._outputs
 
     def observation(self) -> np.ndarray:
-        return np.array(self.port("observations")) if self.has_output("observations") \
-            else np.zeros(0)
+        port = self.spec.observation_port
+        return np.array(self.port(port)) if port else np.zeros(0)
 
     def reset(self, seed: int, **reset_options) -> np.ndarray:
         """Reset to the task's seeded initial state; ``reset_options`` go to
@@ -55,14 +62,16 @@ class TaskEpisode:
         self.steps = 0
         return self.observation()
 
+    def _info(self, proposed: bool) -> dict:
+        """The declared info ports read now: those the policies propose for the
+        step about to start (``proposed``), or those of the step just run."""
+        return {p.name: p.read(self.port(p.port)) for p in self.spec.info
+                if p.proposed == proposed}
+
     def _proposed(self, a_l):
         """What the task's policies propose for the step about to start."""
-        out = {}
-        for name, key in (("a_n", "a_n"), ("lambda", "lam_step"), ("phase", "phase_step")):
-            if self.has_output(name):
-                v = np.array(self.port(name))
-                out[key] = float(v[0]) if v.size == 1 else v
-        if self.takes_residual or a_l is not None or self.has_output("a_l"):
+        out = self._info(proposed=True)
+        if self.takes_residual or a_l is not None or self.task.computes_residual:
             out["a_l"] = np.array(self.port("a_l")) if a_l is None else a_l
         return out
 
@@ -96,15 +105,7 @@ class TaskEpisode:
         self.steps += 1
         success = bool(self.port("success")[0])
         done = bool(self.port("done")[0])
-        info = dict(success=success, **proposed)
-        for name in ("slipped", "dropped"):
-            if self.has_output(name):
-                info[name] = bool(self.port(name)[0])
-        for name in ("region", "phase"):
-            if self.has_output(name):
-                info[name] = int(self.port(name)[0])
-        if self.has_output("lambda"):
-            info["lam"] = float(self.port("lambda")[0])
+        info = dict(success=success, **proposed, **self._info(proposed=False))
         truncated = (not done) and self.steps >= self.config.horizon
         return self.observation(), float(self.port("reward")[0]), done, truncated, info
 

@@ -13,8 +13,8 @@ from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.kinematics import SolvePoseIK
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
-from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
-                                   draw_estimate_error, require)
+from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+                                   check_scenario, draw_estimate_error, require)
 from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
 from systems.control.body_frame_pose import BodyFramePose
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
@@ -132,6 +132,23 @@ class PegInHoleConfig:
 
 
 @dataclass
+class PegInHoleEstimate:
+    """What the policies are told of the hole at reset: the estimated hole
+    frame's error from the true one (dx, dy, dz m in W, dyaw rad about z)."""
+    dx: float = 0.0
+    dy: float = 0.0
+    dz: float = 0.0
+    dyaw: float = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.dx, self.dy, self.dz, self.dyaw], float)
+
+    @classmethod
+    def from_vector(cls, v) -> "PegInHoleEstimate":
+        return cls(*(float(x) for x in v))
+
+
+@dataclass
 class PegInHoleDiagram(TaskDiagram):
     """Handles of the peg-in-hole task's systems."""
     observer: PegHoleObserver = None
@@ -221,7 +238,10 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
     diagram, visualizer = FinishTaskDiagram(builder, stack, config.scenario, meshcat,
                                             "peg_in_hole")
     return PegInHoleDiagram(diagram=diagram, stack=stack, visualizer=visualizer,
-                            observer=observer, nominal=nominal, mixer=mixer, residual=residual)
+                            observer=observer, nominal=nominal, mixer=mixer, residual=residual,
+                            estimate_system=observer,
+                            estimate_parameter=observer.estimate_parameter,
+                            takes_residual=residual is None, computes_residual=residual is not None)
 
 
 def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:
@@ -244,8 +264,7 @@ def ResetPegInHole(task: PegInHoleDiagram, config: PegInHoleConfig, context, rng
         cplant.CreateDefaultContext()).rotation()
     q = SolvePoseIK(cplant, TOOL_FRAME, RigidTransform(R_home, p_WP0), config.scenario.robot.q0)
     ResetCompliant(task.stack, context, q)
-    task.observer.SetHoleEstimateError(
-        task.observer.GetMyMutableContextFromRoot(context), dx, dy, 0.0, dyaw)
+    SetEstimate(task, context, PegInHoleEstimate(dx, dy, 0.0, dyaw))
     return dict(hole_error=[float(dx), float(dy), float(dyaw)])
 
 
@@ -275,3 +294,10 @@ def ShippedResidual() -> dict:
     """Builder options that run the shipped residual TD3 actor inside the diagram."""
     from models.residual_actor import load_actor
     return dict(residual_actor=load_actor(SHIPPED_RESIDUAL))
+
+
+def ZeroResidual():
+    """The policy of a diagram whose ``a_l`` is an input: a zero residual
+    (the nominal region policy alone)."""
+    from diagrams.peg_in_hole_baselines import NominalPolicy
+    return NominalPolicy()

@@ -10,8 +10,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig
-from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
-                                   draw_estimate_error, require)
+from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+                                   check_scenario, draw_estimate_error, require)
 from models.scenes.pick_place import PickPlaceScene, X_WParking
 from systems.pick_and_place.pick_place_observer import PickPlaceObserver
 from systems.control.pose_math import hand_yaw
@@ -75,6 +75,24 @@ class PickAndPlaceConfig:
 
 
 @dataclass
+class PickAndPlaceEstimate:
+    """What the policy is told at reset: the object's estimated centre p_WO
+    (m, W) and yaw (rad), and the place target's, p_WTarget and yaw."""
+    p_WO: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yaw_O: float = 0.0
+    p_WTarget: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yaw_Target: float = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([self.p_WO, [self.yaw_O], self.p_WTarget, [self.yaw_Target]])
+
+    @classmethod
+    def from_vector(cls, v) -> "PickAndPlaceEstimate":
+        v = np.asarray(v, float)
+        return cls(v[:3].copy(), float(v[3]), v[4:7].copy(), float(v[7]))
+
+
+@dataclass
 class PickAndPlaceDiagram(TaskDiagram):
     policy: PickPlacePolicy = None
     observer: PickPlaceObserver = None
@@ -117,7 +135,8 @@ def MakePickAndPlace(config: PickAndPlaceConfig, meshcat=None) -> PickAndPlaceDi
         builder, stack, config.scenario, meshcat, "pick_and_place",
         ("contact_results", "panda_state", "gripper_state"))
     return PickAndPlaceDiagram(diagram=diagram, stack=stack, visualizer=visualizer,
-                               policy=policy, observer=observer)
+                               policy=policy, observer=observer, estimate_system=policy,
+                               estimate_parameter=policy.estimate_parameter)
 
 
 def draw_layout(config: PickAndPlaceConfig, rng):
@@ -138,14 +157,13 @@ def draw_layout(config: PickAndPlaceConfig, rng):
 
 
 def ResetPickAndPlace(task: PickAndPlaceDiagram, config: PickAndPlaceConfig, context, rng,
-                      layout=None, estimates=None) -> dict:
+                      layout=None, estimate=None) -> dict:
     """Seeded reset: the arm at home with the hand open; the object on the
     table or on a support, a place target on the table or on the other
     support, random yaws; the policy's estimates are the truth plus drawn
     errors. A demonstration gives both instead: ``layout`` = (start xy, target
     xy, yaws (object, target, supports), start support, target support) is the
-    truth and ``estimates`` = (p_WO, yaw_O, p_WTarget, yaw_Target) what the
-    policy sees."""
+    truth and ``estimate`` (a PickAndPlaceEstimate) what the policy sees."""
     scene, s = config.scene, config.scene.object_size
     start, target, yaws, on_start, on_target = draw_layout(config, rng) if layout is None \
         else layout
@@ -171,19 +189,20 @@ def ResetPickAndPlace(task: PickAndPlaceDiagram, config: PickAndPlaceConfig, con
     e_pick = np.array([dx, dy, 0.0])
     dx, dy, e_place_yaw = draw_estimate_error(config.pose_error, config.yaw_error, rng)
     e_place = np.array([dx, dy, 0.0])
-    est = (p_WO + e_pick, yaws[0] + e_pick_yaw, p_WT + e_place, yaws[1] + e_place_yaw)
-    if estimates is not None:
-        est = estimates
+    est = PickAndPlaceEstimate(p_WO + e_pick, yaws[0] + e_pick_yaw, p_WT + e_place,
+                               yaws[1] + e_place_yaw)
+    if estimate is not None:
+        est = estimate
     ResetCompliant(task.stack, context, config.scenario.robot.q0)
-    task.policy.SetEstimates(task.policy.GetMyMutableContextFromRoot(context), *est)
+    SetEstimate(task, context, est)
     task.observer.SetTruth(task.observer.GetMyMutableContextFromRoot(context), p_WT, yaws[1],
                            fixtures, fixture_p)
     return dict(start=[float(v) for v in p_WO] + [float(yaws[0])],
                 target=[float(v) for v in p_WT] + [float(yaws[1])],
                 start_support=None if on_start is None else int(on_start),
                 target_support=None if on_target is None else int(on_target),
-                pick_error_m=float(np.linalg.norm(est[0] - p_WO)),
-                place_error_estimate_m=float(np.linalg.norm(est[2] - p_WT)))
+                pick_error_m=float(np.linalg.norm(est.p_WO - p_WO)),
+                place_error_estimate_m=float(np.linalg.norm(est.p_WTarget - p_WT)))
 
 
 def support_for_height(config: PickAndPlaceConfig, z: float, taken=None):
@@ -216,8 +235,8 @@ def FromDemonstration(config: PickAndPlaceConfig, estimate, truth=None):
                                 enumerate(config.scene.support_sizes)}}
     p_pick = np.array([*estimate.pick.position[:2], height[on_start]])
     p_place = np.array([*estimate.place.position[:2], height[on_target]])
-    return config, dict(layout=layout, estimates=(p_pick, estimate.pick.yaw, p_place,
-                                                  estimate.place.yaw))
+    return config, dict(layout=layout, estimate=PickAndPlaceEstimate(
+        p_pick, float(estimate.pick.yaw), p_place, float(estimate.place.yaw)))
 
 
 def PickAndPlaceRecord(task: PickAndPlaceDiagram, context, drawn=None) -> dict:

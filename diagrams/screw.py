@@ -10,8 +10,8 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig
-from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
-                                   draw_estimate_error, require)
+from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+                                   check_scenario, draw_estimate_error, require)
 from models.scenes.nut_bolt import GetNutAngle, NutBoltScene, SetNutAngle
 from systems.screw.screw_observer import ScrewObserver
 from systems.screw.screw_policy import ScrewPolicy
@@ -66,6 +66,22 @@ class ScrewConfig:
 
 
 @dataclass
+class ScrewEstimate:
+    """What the policy is told at reset: the nut's top centre p_WN (m, W) and
+    its yaw (rad) about the bolt axis."""
+    p_WN: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    yaw: float = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([self.p_WN, [self.yaw]])
+
+    @classmethod
+    def from_vector(cls, v) -> "ScrewEstimate":
+        v = np.asarray(v, float)
+        return cls(v[:3].copy(), float(v[3]))
+
+
+@dataclass
 class ScrewDiagram(TaskDiagram):
     policy: ScrewPolicy = None
     observer: ScrewObserver = None
@@ -112,8 +128,10 @@ def MakeScrew(config: ScrewConfig, meshcat=None) -> ScrewDiagram:
     diagram, visualizer = FinishTaskDiagram(
         builder, stack, config.scenario, meshcat, "screw",
         ("contact_results", "panda_state", "gripper_state"))
+    # The source's value is its numeric parameter 0: the Estimate, set at reset.
     return ScrewDiagram(diagram=diagram, stack=stack, visualizer=visualizer, policy=policy,
-                        observer=observer, nut_estimate=estimate, pitch=scene.pitch)
+                        observer=observer, nut_estimate=estimate, pitch=scene.pitch,
+                        estimate_system=estimate, estimate_parameter=0)
 
 
 def ResetScrew(task: ScrewDiagram, config: ScrewConfig, context, rng, bolt_xy_error=None) -> dict:
@@ -134,8 +152,7 @@ def ResetScrew(task: ScrewDiagram, config: ScrewConfig, context, rng, bolt_xy_er
     SetNutAngle(plant, pc, angle)
     z0 = plant.EvalBodyPoseInWorld(pc, task.stack.station.scene.object_body).translation()[2]
     ResetCompliant(task.stack, context, config.scenario.robot.q0)
-    task.nut_estimate.get_mutable_source_value(
-        task.nut_estimate.GetMyMutableContextFromRoot(context)).set_value(seen)
+    SetEstimate(task, context, ScrewEstimate.from_vector(seen))
     target = 0.0 if config.target_turns is None else angle - 2 * np.pi * config.target_turns
     task.observer.SetEpisode(task.observer.GetMyMutableContextFromRoot(context), angle, target)
     return dict(start_angle_rad=float(angle), start_turns_above_seat=float(angle / (2 * np.pi)),

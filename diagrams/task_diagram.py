@@ -15,10 +15,35 @@ class TaskDiagram:
 
     Every task diagram exports ``success`` (1 once the task is achieved, true
     state), ``done`` (1 once the episode is over: success or the policy has
-    finished), ``reward``, ``step_done`` and ``contact_results``."""
+    finished), ``reward``, ``step_done`` and ``contact_results``.
+
+    ``estimate_system`` holds the task's Estimate (what its policy is told at
+    reset) as its numeric parameter ``estimate_parameter``; ``takes_residual``:
+    the diagram has an ``a_l`` input (6, residual action in [-1, 1]) that the
+    episode's policy gives each step; ``computes_residual``: a residual policy
+    inside the diagram computes ``a_l`` (exported as an output)."""
     diagram: object
     stack: CompliantStack
     visualizer: object = None
+    estimate_system: object = None
+    estimate_parameter: int = 0
+    takes_residual: bool = False
+    computes_residual: bool = False
+
+
+def SetEstimate(task: TaskDiagram, context, estimate) -> None:
+    """Tell the task's policy its Estimate (a dataclass with ``vector()``) in
+    the root ``context``: the one numeric parameter that holds it."""
+    system = task.estimate_system
+    system.GetMyMutableContextFromRoot(context).get_mutable_numeric_parameter(
+        task.estimate_parameter).SetFromVector(estimate.vector())
+
+
+def GetEstimate(task: TaskDiagram, context, estimate_type):
+    """The Estimate that the task's policy holds in the root ``context``."""
+    system = task.estimate_system
+    return estimate_type.from_vector(system.GetMyContextFromRoot(context).get_numeric_parameter(
+        task.estimate_parameter).value())
 
 
 def require(config, ok: bool, name: str, why: str) -> None:

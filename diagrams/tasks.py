@@ -1,13 +1,21 @@
-"""The task registry, keyed by the classifier's labels (classification's TASKS).
+"""The task registry, keyed by the classifier's labels (classification.labels).
 
-Each entry gives the task's config type, its diagram builder, its seeded
-reset, the task-specific fields of an episode record and its shipped
-scenario file. Adding a primitive is one task module and one line here; the
-episode runner, the gym environment and the apps serve every entry."""
+Each entry is one keyword-built :class:`TaskSpec` that declares everything the
+rest of the product needs to serve a task: its config type and the YAML tag
+that names it, its builder, seeded reset, record and the mapping from a
+demonstration, its ``Estimate`` type, the config fields that the shared
+``--pose-error``/``--yaw-error`` set, the info ports that the episode runner
+reads, its shipped scenario and policies, and its display order. Adding a
+primitive is one task module and one entry here; the episode runner
+(diagrams.episode), the gym environment (diagrams.gym_env), the runtime
+library (frontend.runtime) and the apps serve every entry and keep no
+per-task table of their own."""
 
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
+
+import numpy as np
 
 from diagrams import peg_in_hole, pick_and_place, screw
 
@@ -15,47 +23,164 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "models" / "scenarios"
 
 
 @dataclass(frozen=True)
+class InfoPort:
+    """An output port of a task diagram that the episode runner reports in a
+    step's info: ``kind`` bool, int, float or "vector" (a float for a port of
+    size 1, else an array); ``proposed``: read before the step (what the
+    policies propose for it) rather than after it. ``key`` is its name in the
+    info (default: the port's)."""
+    port: str
+    kind: object = float
+    key: str = None
+    proposed: bool = False
+
+    @property
+    def name(self) -> str:
+        return self.key or self.port
+
+    def read(self, value) -> object:
+        """The info value of the port's value ``value`` (a vector)."""
+        v = np.array(value)
+        if self.kind == "vector":
+            return float(v[0]) if v.size == 1 else v
+        return self.kind(v[0])
+
+
+@dataclass(frozen=True, kw_only=True)
 class TaskSpec:
+    """Everything that the episode runner, the gym environment, the runtime
+    library and the apps know of one task."""
     name: str
+    #: The task's config dataclass (``scenario``, ``horizon``, ``validate()``).
     config_type: type
+    #: The YAML tag at the top of the task's scenario files (``!PegInHole``).
+    tag: str
     #: make(config, meshcat=None, **options) -> TaskDiagram
     make: Callable
-    #: reset(task_diagram, config, context, rng, **options) -> dict of what was drawn
+    #: reset(task_diagram, config, context, rng, **options) -> dict of what was drawn;
+    #: it sets the task's Estimate through diagrams.task_diagram.SetEstimate.
     reset: Callable
     #: record(task_diagram, context, drawn) -> dict of task-specific results
     record: Callable
-    #: The shipped scenario (a YAML file of config_type).
-    scenario_file: Path
-    #: from_demo(config, estimate, truth=None) -> (config, reset options):
+    #: from_demonstration(config, estimate, truth=None) -> (config, reset options):
     #: the task's parameters taken from a demonstration (world frame).
-    from_demo: Callable = None
+    from_demonstration: Callable
+    #: The dataclass of what the task's policy is told at reset (``vector()``,
+    #: ``from_vector()``): one numeric parameter of one system of its diagram.
+    estimate_type: type
+    #: The shipped scenario (a YAML file of config_type, tagged ``!tag``).
+    scenario_file: Path
+    #: The config fields that --pose-error (m, disk radius) and --yaw-error
+    #: (rad, bound) set: the estimate errors drawn at reset.
+    error_fields: tuple = ("pose_error", "yaw_error")
+    #: The info ports of a step (diagrams.episode.TaskEpisode.step).
+    info: tuple = ()
+    #: The output port of what a residual policy observes (None: it observes nothing).
+    observation_port: str = None
     #: perform_options() -> builder options with which the task runs on its
     #: own (its shipped policies inside the diagram).
     perform_options: Callable = dict
+    #: default_policy() -> the policy (reset(seed), __call__(obs) -> a_l) that
+    #: drives a diagram built without perform options that takes a residual.
+    default_policy: Callable = None
+    #: The classifier label whose task parameters a demonstration gives it.
+    parameters: str = None
+    #: Where the task comes in listings and demonstrations (lowest first); it
+    #: also places each task's seed block in apps.bench_reproduce.
+    order: int = 100
 
+    @property
+    def from_demo(self) -> Callable:
+        """Deprecated name of from_demonstration."""
+        return self.from_demonstration
+
+    @property
+    def parameters_label(self) -> str:
+        return self.parameters or self.name
+
+
+_PEG_INFO = (InfoPort("a_n", "vector", proposed=True),
+             InfoPort("lambda", "vector", key="lam_step", proposed=True),
+             InfoPort("slipped", bool), InfoPort("region", int), InfoPort("lambda", float, key="lam"))
+_PICK_INFO = (InfoPort("phase", "vector", key="phase_step", proposed=True),
+              InfoPort("dropped", bool), InfoPort("phase", int))
+_SCREW_INFO = (InfoPort("phase", "vector", key="phase_step", proposed=True),
+               InfoPort("phase", int))
 
 TASKS = {
     "pick_and_place": TaskSpec(
-        "pick_and_place", pick_and_place.PickAndPlaceConfig, pick_and_place.MakePickAndPlace,
-        pick_and_place.ResetPickAndPlace, pick_and_place.PickAndPlaceRecord,
-        SCENARIOS / "pick_and_place.yaml", pick_and_place.FromDemonstration),
+        name="pick_and_place", config_type=pick_and_place.PickAndPlaceConfig,
+        tag="PickAndPlace", make=pick_and_place.MakePickAndPlace,
+        reset=pick_and_place.ResetPickAndPlace, record=pick_and_place.PickAndPlaceRecord,
+        from_demonstration=pick_and_place.FromDemonstration,
+        estimate_type=pick_and_place.PickAndPlaceEstimate,
+        scenario_file=SCENARIOS / "pick_and_place.yaml", info=_PICK_INFO, order=0),
     "peg_in_hole": TaskSpec(
-        "peg_in_hole", peg_in_hole.PegInHoleConfig, peg_in_hole.MakePegInHole,
-        peg_in_hole.ResetPegInHole, peg_in_hole.PegInHoleRecord,
-        SCENARIOS / "peg_in_hole.yaml", peg_in_hole.FromDemonstration,
-        peg_in_hole.ShippedResidual),
+        name="peg_in_hole", config_type=peg_in_hole.PegInHoleConfig, tag="PegInHole",
+        make=peg_in_hole.MakePegInHole, reset=peg_in_hole.ResetPegInHole,
+        record=peg_in_hole.PegInHoleRecord, from_demonstration=peg_in_hole.FromDemonstration,
+        estimate_type=peg_in_hole.PegInHoleEstimate,
+        scenario_file=SCENARIOS / "peg_in_hole.yaml",
+        error_fields=("hole_xy_error", "hole_yaw_error"), info=_PEG_INFO,
+        observation_port="observations",
+        perform_options=peg_in_hole.ShippedResidual, default_policy=peg_in_hole.ZeroResidual,
+        order=1),
     "screw": TaskSpec(
-        "screw", screw.ScrewConfig, screw.MakeScrew, screw.ResetScrew, screw.ScrewRecord,
-        SCENARIOS / "screw.yaml", screw.FromDemonstration),
+        name="screw", config_type=screw.ScrewConfig, tag="Screw", make=screw.MakeScrew,
+        reset=screw.ResetScrew, record=screw.ScrewRecord,
+        from_demonstration=screw.FromDemonstration, estimate_type=screw.ScrewEstimate,
+        scenario_file=SCENARIOS / "screw.yaml", info=_SCREW_INFO, order=2),
 }
 
 
-def load_task_config(task: str, path=None):
-    """The task's config from a YAML file (default: its shipped scenario);
-    raises ValueError naming the file and field on bad input."""
+def ordered(tasks=None) -> list:
+    """The names of ``tasks`` (default: every registered task) in display order."""
+    names = TASKS if tasks is None else tasks
+    return sorted(names, key=lambda t: (TASKS[t].order, t))
+
+
+def file_tag(path=None, data=None):
+    """The tag at the top of a YAML file or text (``PegInHole`` for a file that
+    starts ``!PegInHole``), or None for an untagged one; ValueError naming the
+    file for YAML that does not parse."""
+    import yaml
+    where = path or "YAML"
+    try:
+        text = data if data is not None else open(path, encoding="utf-8").read()
+        node = yaml.compose(text)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise ValueError(f"{where}: {' '.join(str(e).split())}") from None
+    if node is None or not node.tag.startswith("!"):
+        return None
+    return node.tag[1:]
+
+
+def task_of_file(path) -> str:
+    """The task that a scenario file names by its top-level tag; ValueError
+    for an untagged file or an unknown tag."""
+    tag = file_tag(path)
+    for name, spec in TASKS.items():
+        if spec.tag == tag:
+            return name
+    tags = ", ".join(f"!{s.tag}" for s in TASKS.values())
+    if tag is None:
+        raise ValueError(f"{path}: names no task (start the file with one of {tags})")
+    raise ValueError(f"{path}: !{tag} is not a task's tag (one of {tags})")
+
+
+def load_task_config(task: str, path=None, data=None):
+    """The task's config from a YAML file or text (default: its shipped
+    scenario), validated. A file tagged for another task is refused, naming
+    both tags; an untagged file is read as the task's. Raises ValueError
+    naming the file and field on bad input."""
     from diagrams.scenario import load_yaml
     if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; choose one of {sorted(TASKS)}")
+        raise ValueError(f"unknown task {task!r}; choose one of {ordered()}")
     spec = TASKS[task]
-    config = load_yaml(spec.config_type, path=str(path or spec.scenario_file))
+    if data is None:
+        path = str(path or spec.scenario_file)
+    tag = file_tag(path, data)
+    if tag is not None and tag != spec.tag:
+        raise ValueError(f"{path or 'YAML'}: a !{tag} scenario, not a {task} one (!{spec.tag})")
+    config = load_yaml(spec.config_type, path=path if data is None else None, data=data)
     return config.validate()

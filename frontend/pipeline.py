@@ -113,7 +113,7 @@ def prepare_task(task, estimate, truth=None, scenario_file=None):
     """(config, reset options) of ``task`` from the demonstration's parameters."""
     from diagrams.tasks import TASKS, load_task_config
     config = load_task_config(task, scenario_file)
-    return TASKS[task].from_demo(config, estimate, truth)
+    return TASKS[task].from_demonstration(config, estimate, truth)
 
 
 def perform(task, config, reset_options, seed=0, meshcat=None, record=None):

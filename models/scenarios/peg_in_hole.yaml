@@ -1,4 +1,5 @@
 # The peg-in-hole task at the thesis geometry (diagrams.peg_in_hole.PegInHoleConfig).
+!PegInHole   # the task this file configures (diagrams.tasks.TASKS)
 scenario:
   plant_config:
     time_step: 0.001

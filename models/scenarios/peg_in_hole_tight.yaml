@@ -5,6 +5,7 @@
 # but for the spiral, whose pitch here suits the clearance (tuned on validation
 # seeds 7000-7019, docs/hard_residual.md; the command line's spiral keeps the
 # thesis geometry's).
+!PegInHole   # the task this file configures (diagrams.tasks.TASKS)
 scenario:
   grasp: !FingerGrasp
     max_force: 60.0

@@ -1,4 +1,5 @@
 # The pick-and-place task (diagrams.pick_and_place.PickAndPlaceConfig).
+!PickAndPlace   # the task this file configures (diagrams.tasks.TASKS)
 scenario:
   plant_config:
     time_step: 0.001

@@ -1,5 +1,6 @@
 # The screw task (diagrams.screw.ScrewConfig): an ISO 4032 M20 nut run down an
 # M20 x 2.5 bolt to its seat by the Panda's fingers, with regrasps.
+!Screw   # the task this file configures (diagrams.tasks.TASKS)
 scenario:
   plant_config:
     time_step: 0.001

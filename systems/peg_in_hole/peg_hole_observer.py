@@ -65,6 +65,8 @@ class PegHoleObserver(LeafSystem):
         self._wrench = self.DeclareVectorInputPort("F_C_W", 6) if wrench else None
         self._tilt = bool(tilt)
         self._error = self.DeclareNumericParameter(BasicVector(np.zeros(4)))
+        #: The numeric parameter of the hole estimate's error (dx, dy, dz m, dyaw rad).
+        self.estimate_parameter = self._error
         self.DeclareVectorOutputPort("observations", observation_size(wrench, tilt),
                                      self._CalcObservations)
         self.DeclareVectorOutputPort("p_HP_estimated", 3, self._CalcEstimated)

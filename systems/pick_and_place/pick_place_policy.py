@@ -76,6 +76,8 @@ class PickPlacePolicy(LeafSystem):
         self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
         self._gripper = self.DeclareVectorInputPort("gripper_state", 4)
         self._estimates = self.DeclareNumericParameter(BasicVector(np.zeros(8)))
+        #: The numeric parameter of the estimates (p_WO, yaw_O, p_WTarget, yaw_Target).
+        self.estimate_parameter = self._estimates
         self._state = self.DeclareDiscreteState(2)          # phase, ticks in phase
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=time_step, offset_sec=0.0,
                                                 update=self._Update)

@@ -1,0 +1,103 @@
+"""Residual policies run from outside the diagram: the baselines ``nominal``
+(a_l = 0) and ``spiral`` search, and ``ActorPolicy`` (a trained actor over a
+stack of past observations)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from systems.control.trajectory_substepper import MAX_TRANSLATION
+
+
+class NominalPolicy:
+    """The residual is zero: the nominal region policy alone."""
+    def reset(self, seed=None):
+        pass
+
+    def __call__(self, observation):
+        return np.zeros(6)
+
+
+class SpiralSearchPolicy:
+    """Nominal plus an Archimedean spiral around the estimated hole once the
+    descending peg is stopped on the surface (the tracking error P_t shows a
+    blocked descent); stops searching once the peg has dropped into the hole.
+
+    r = pitch * theta / (2 pi); consecutive targets ``arc_step`` apart (m),
+    restarting from the centre beyond ``max_radius`` (m). The search stops
+    once the peg's modelled bottom is ``inside_depth`` (m) below the block top,
+    and ``lift`` (in [-1, 1], the residual's height component) sets the press.
+    Defaults: the values tuned at the thesis geometry (docs/results.md)."""
+
+    def __init__(self, *, lam: float, hole_depth: float, pitch: float = 0.006,
+                 arc_step: float = 0.004, max_radius: float = 0.014,
+                 blocked_threshold: float = 0.002, lift: float = 0.0,
+                 inside_depth: float = 0.005):
+        if not 0 <= lam < 1:
+            raise ValueError("lam must be in [0, 1) for the residual to act")
+        for name, v in (("pitch", pitch), ("arc_step", arc_step), ("max_radius", max_radius),
+                        ("blocked_threshold", blocked_threshold), ("inside_depth", inside_depth)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} = {v}: must be positive (m)")
+        if not -1 <= lift <= 1:
+            raise ValueError(f"lift = {lift}: must be in [-1, 1]")
+        self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
+        self._top = hole_depth
+        self._pitch, self._arc, self._rmax = pitch, arc_step, max_radius
+        self._blocked = blocked_threshold
+        self._lift = float(lift)
+        self._inside = float(inside_depth)
+        self.reset()
+
+    def reset(self, seed=None):
+        self._searching = False
+        self._theta = 0.0
+
+    def target(self, theta):
+        r = self._pitch * theta / (2 * math.pi)
+        return np.array([r * math.cos(theta), r * math.sin(theta)])
+
+    def __call__(self, observation):
+        P_t, P_g = observation[:3], observation[7:10]
+        a = np.zeros(6)
+        inside = P_g[2] < self._top - self._inside
+        if inside:
+            self._searching = False
+            return a
+        if not self._searching and P_t[2] < -self._blocked and P_g[2] < self._top + 0.01:
+            self._searching = True
+        if self._searching:
+            r = max(self._pitch * self._theta / (2 * math.pi), self._pitch / 2)
+            self._theta += self._arc / r
+            if self._pitch * self._theta / (2 * math.pi) > self._rmax:
+                self._theta = 0.0
+            a[:2] = np.clip((self.target(self._theta) - P_g[:2]) * self._gain, -1, 1)
+            a[2] = self._lift          # 0: the nominal's light press at the surface
+        return a
+
+
+class ActorPolicy:
+    """A trained residual actor (models.residual_actor.ResidualActor) acting on
+    the last ``actor.history`` observations of the episode, newest first; the
+    stack restarts at each episode (``reset``), as the gym environment's does."""
+
+    def __init__(self, actor):
+        from models.residual_actor import ObservationStack
+        self.actor = actor.eval()
+        self._stack = ObservationStack(actor.observation_size, actor.history)
+        self._fresh = True
+
+    def reset(self, seed=None):
+        self._fresh = True
+
+    def stacked(self, observation) -> np.ndarray:
+        """The actor's input after this observation."""
+        if self._fresh:
+            self._fresh = False
+            return self._stack.reset(observation)
+        return self._stack.push(observation)
+
+    def __call__(self, observation):
+        return self.actor.act(self.stacked(observation))
