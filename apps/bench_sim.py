@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from apps import step_profile
+from diagrams import step_profile
 from apps.common import ArgumentParser, checked, float_in, prepare_output, run_main, write_json
 
 

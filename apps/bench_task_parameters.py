@@ -44,12 +44,18 @@ def _pose_errors(got, true):
 
 
 def _errors(task, got, true):
-    e = {f"pick_{k}": v for k, v in _pose_errors(got.pick, true.pick).items()}
-    end = {"pick_and_place": "place", "peg_in_hole": "hole", "screw": "end"}[task]
-    e.update({f"{end}_{k}": v for k, v in _pose_errors(getattr(got, end), getattr(true, end)).items()})
-    if task == "screw":
-        e["turns"] = abs(got.turns - true.turns)
-        e["true_turns"] = true.turns
+    """Errors of every parameter, read from the parameters' own fields (no
+    per-task table): a pose's position (mm) and yaw (deg), a number's absolute
+    error and its true value (``true_NAME``)."""
+    import dataclasses
+    e = {}
+    for f in dataclasses.fields(got):
+        a, b = getattr(got, f.name), getattr(true, f.name)
+        if hasattr(a, "position"):
+            e.update({f"{f.name}_{k}": v for k, v in _pose_errors(a, b).items()})
+        elif isinstance(a, (int, float)):
+            e[f.name] = abs(a - b)
+            e[f"true_{f.name}"] = b
     return e
 
 
@@ -57,7 +63,9 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     if args.n < 1 or args.mocap_dropout_rate < 0:
         raise UsageError("--n must be >= 1 and --mocap-dropout-rate >= 0")
-    from classification.demonstration import TASKS, DemonstrationWarning, validate
+    from classification.labels import LABELS as TASKS
+    from classification.schema import DemonstrationWarning
+    from classification.validation import validate
     from classification.synthesize import SynthesisConfig, synthesize_with_truth
     from classification.task_parameters import TaskParameterError, extract_task_parameters
 
@@ -74,7 +82,7 @@ def main(argv=None):
                 failures.append({"index": i, "error": str(e)})
                 continue
             rows.append({"index": i, **_errors(task, got, truth)})
-        keys = [k for k in (rows[0] if rows else {}) if k not in ("index", "true_turns")]
+        keys = [k for k in (rows[0] if rows else {}) if k != "index" and not k.startswith("true_")]
         stats = {k: {"median": float(np.median([r[k] for r in rows])), "max": float(np.max([r[k] for r in rows]))}
                  for k in keys}
         out["tasks"][task] = {"errors": stats, "failures": failures, "per_demonstration": rows}

@@ -455,3 +455,104 @@ def save_replay(visualizer, meshcat, path) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_text(path, meshcat.StaticHtml())
     print(f"replay written to {path}")
+
+
+def add_workers_argument(p):
+    """--workers N: episodes in parallel on a local Ray instance (apps.run_task, apps.insert)."""
+    p.add_argument("--workers", type=int_in(1, 1024), default=1,
+                   help="episodes in parallel on a local Ray instance of N CPUs (needs the [ray] "
+                        "extra; default 1: serial, in this process); the same records, in seed order")
+
+
+def check_workers(args) -> None:
+    """--workers N > 1 needs Ray (the optional extra) and no Meshcat; checked before any work."""
+    if args.workers > 1:
+        if getattr(args, "meshcat", False) or getattr(args, "record", None):
+            raise UsageError("--workers > 1 runs episodes in other processes: no --meshcat or --record")
+        from training.parallel import require_ray
+        require_ray("--workers")
+
+
+# ---------------------------------------------------------------------------------------
+# a recording's flags (apps.extract, and apps.reproduce's --video)
+
+
+def add_video_arguments(p, *, video_positional: bool, calibration_flag: str = "--calibration"):
+    """The recording's flags of apps.extract, shared with apps.reproduce (``--video`` there)."""
+    from classification.schema import DEFAULT_MAX_GAP
+    from frontend.video.calibration import EXAMPLE_CALIBRATION
+    if video_positional:
+        p.add_argument("video", metavar="VIDEO", help="the colour video (any file OpenCV reads)")
+    else:
+        p.add_argument("--video", metavar="VIDEO", help="a colour video of the demonstration instead of DEMO "
+                       "(with --object-track; needs the [video] extra)")
+    p.add_argument("--object-track", metavar="MOCAP.csv", required=video_positional,
+                   help="the object's motion-capture track (t, obj_x..obj_qz; s, m, table frame)")
+    p.add_argument(calibration_flag, dest="camera_calibration", metavar="FILE.yaml",
+                   help="the camera's calibration: intrinsics, pose in the table frame, clock offset "
+                        f"(default: {EXAMPLE_CALIBRATION.relative_to(EXAMPLE_CALIBRATION.parents[2])})")
+    p.add_argument("--timestamps", metavar="FILE",
+                   help="one timestamp per frame (s, one per line) instead of the container's")
+    p.add_argument("--depth", metavar="FOLDER",
+                   help="depth images aligned to the colour frames (16-bit PNG/TIFF, one per frame)")
+    p.add_argument("--max-gap", type=nonnegative_int, default=DEFAULT_MAX_GAP, metavar="FRAMES",
+                   help=f"longest run of frames without a hand that is filled (default {DEFAULT_MAX_GAP})")
+
+
+def check_video_inputs(args, video, calibration_flag: str = "--calibration", video_flag: str = "VIDEO"):
+    """Everything about the recording that can be refused before any frame is processed:
+    the calibration, the track, the sidecar and depth paths, the extra, the video itself.
+    Returns ``(inputs, track, calibration)``; UsageError naming the flag or file."""
+    from pathlib import Path
+
+    from classification.schema import DemonstrationError
+    from frontend.video import MissingExtra, require_extra
+    from frontend.video.align import read_object_track
+    from frontend.video.calibration import EXAMPLE_CALIBRATION, load_video_calibration
+    if not args.object_track:
+        raise UsageError(f"--object-track: the object's motion-capture track is needed with {video_flag}")
+    input_file(video, video_flag)
+    path = args.camera_calibration or EXAMPLE_CALIBRATION
+    input_file(path, calibration_flag, suffixes=(".yaml", ".yml"))
+    try:
+        calibration = load_video_calibration(path)
+    except ValueError as e:
+        raise UsageError(f"{calibration_flag} {e}" if str(path) in str(e) else f"{calibration_flag} {path}: {e}") from None
+    input_file(args.object_track, "--object-track", suffixes=(".csv",))
+    try:
+        track = read_object_track(args.object_track)
+    except DemonstrationError as e:
+        raise UsageError(f"--object-track {e}") from None
+    if args.timestamps:
+        input_file(args.timestamps, "--timestamps")
+    if args.depth is not None:
+        d = Path(args.depth)
+        if not d.is_dir():
+            raise UsageError(f"--depth {args.depth}: {'no such folder' if not d.exists() else 'not a folder'}")
+    try:
+        require_extra()
+    except MissingExtra as e:
+        raise UsageError(str(e)) from None
+    from frontend.video.extract import open_inputs
+    try:
+        inputs = open_inputs(video, calibration, timestamps=args.timestamps, depth=args.depth)
+    except ValueError as e:   # the message names the video, the timestamps or the depth image
+        raise UsageError(str(e)) from None
+    return inputs, track, calibration
+
+
+def run_extraction(inputs, track, calibration, max_gap, quiet=False):
+    """The extraction with a progress bar over the frames (stderr) unless ``quiet``."""
+    from frontend.video.extract import extract
+    progress = None
+    if not quiet:
+        from tqdm import tqdm
+        progress = lambda **kw: tqdm(desc="frames", unit="frame", **{"file": sys.stderr, **kw})  # noqa: E731
+    return extract(inputs, track, calibration, max_gap=max_gap, progress=progress)
+
+
+def describe(extraction, video) -> str:
+    s = extraction.summary()
+    return (f"{video}: {s['frames']} frames, hand found in {s['frames_with_hand']} "
+            f"({100 * s['detection_share']:.1f} %), {s['frame_ms_mean']:.1f} ms per frame; "
+            f"{s['frames_in_demonstration']} frames ({s['duration_s']:.2f} s) in the demonstration")

@@ -13,19 +13,21 @@ import sys
 import time
 from pathlib import Path
 
-from apps.common import ArgumentParser, prepare_output, run_main, seed, start_meshcat, write_json
+from apps.common import (ArgumentParser, prepare_output, run_main, save_replay, seed,
+                         start_meshcat, write_json)
 
-TASK_ORDER = ("pick_and_place", "peg_in_hole", "screw")
 DEMO_SEED = 900000          # synthetic training sets use seeds 0..99
 
 
 def synthesize_demos(folder: Path, seed0: int):
-    """One demonstration per primitive (CSV) and its ground truth (table frame)."""
-    from classification.demonstration import write_csv
+    """One demonstration per primitive the classifier names, in the registry's
+    display order (CSV), and its ground truth (table frame)."""
+    from classification.io_csv_npz import write_csv
     from classification.synthesize import SynthesisConfig, synthesize_with_truth
+    from frontend.runtime import DemonstratedTasks
     folder.mkdir(parents=True, exist_ok=True)
     out = []
-    for k, task in enumerate(TASK_ORDER):
+    for k, task in enumerate(DemonstratedTasks()):
         demo, truth = synthesize_with_truth(task, seed0 + k, SynthesisConfig())
         path = folder / f"{task}.csv"
         write_csv(demo, path)
@@ -41,30 +43,32 @@ def main_impl(argv=None):
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
     args = p.parse_args(argv)
     out = prepare_output(args.out, "--out", kind="dir")
-    from apps import reproduce
     from classification.task_parameters import to_world
     from frontend import pipeline
+    from frontend.runtime import DefaultTableFrame, Reproduce, ReproduceRequest
     meshcat = start_meshcat(args.host)
-    reproduce.frame_work_cell(meshcat)
+    meshcat.SetCameraPose([1.45, -0.95, 0.85], [0.45, 0.0, 0.1])       # the work cell
     classifier = pipeline.load_classifier(progress=lambda m: print(m, file=sys.stderr))
-    calibration = reproduce.load_calibration(None)
-    rows = []
+    table_frame = DefaultTableFrame()
+    rows, replays = [], []
     for path, truth in synthesize_demos(out / "demos", args.seed):
-        task = path.stem
-        argv_one = [str(path), "--record", str(out / f"demo_{task}.html")]
-        one = reproduce.build_parser().parse_args(argv_one)
         t0 = time.perf_counter()
-        outcome = reproduce.reproduce(one, classifier=classifier, meshcat=meshcat,
-                                      truth=to_world(truth, calibration))
-        outcome["wall_s"] = time.perf_counter() - t0
-        rows.append(outcome)
+        result = Reproduce(ReproduceRequest(demo_path=str(path), table_frame=table_frame,
+                                            truth=to_world(truth, table_frame), record=True),
+                           classifier=classifier, meshcat=meshcat, log=print)
+        if result.performed:
+            replays.append(out / f"demo_{path.stem}.html")
+            save_replay(result.visualizer, meshcat, replays[-1])
+        row = result.as_json()
+        row["wall_s"] = time.perf_counter() - t0
+        rows.append(row)
     print()
     print(f"{'file':34s} {'label':15s} {'p':>6s} {'success':>8s} {'steps':>6s} {'wall s':>7s}")
     for r in rows:
         print(f"{r['file']:34s} {r['label']:15s} {r['probabilities'][r['label']]:6.3f} "
               f"{str(r['success']):>8s} {r['steps']:6d} {r['wall_s']:7.1f}")
     write_json(out / "demo.json", {"demonstrations": rows})
-    print(f"\nreplays: {', '.join(str(out / f'demo_{t}.html') for t in TASK_ORDER)}")
+    print(f"\nreplays: {', '.join(str(r) for r in replays)}")
     return 0 if all(r["success"] for r in rows) else 1
 
 

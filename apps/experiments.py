@@ -82,12 +82,12 @@ def fig63_spec(args):
     derived from --sweep-seed (training.sweep)."""
     from training.config import STARTS, TrainConfig, replace
     from training.sweep import SweepSpec
-    from apps.train_residual import FRICTIONS
+    from models.scenes.peg_hole import FRICTION
     base = replace(TrainConfig(), **{"td3.total_steps": args.steps, "td3.n_envs": args.envs,
                                      "task.horizon": args.horizon, "env.end_depth": args.end_depth,
                                      "task.hole_xy_error": args.hole_xy_error})
     base.task = STARTS[args.start](base.task)
-    conditions = {name: {"task.scenario.scene.friction": FRICTIONS[friction], "task.mixer.mode": mixer}
+    conditions = {name: {"task.scenario.scene.friction": FRICTION[friction], "task.mixer.mode": mixer}
                   for name, (friction, mixer) in CONDITIONS.items()}
     return SweepSpec(seed=args.sweep_seed, seeds=args.seeds, base=base, conditions=conditions)
 
@@ -207,11 +207,14 @@ def fig63(args):
 
 
 def fig64(args):
-    from apps.insert import load_residual
-    from diagrams.baselines import NominalPolicy
     from diagrams.episode import TaskEpisode, run_episode
+    from diagrams.peg_in_hole_baselines import NominalPolicy
+    from models.residual_actor import PolicyFileError, load_actor
     from training.config import TrainConfig
-    actor = load_residual(f"residual:{args.policy}")
+    try:
+        actor = load_actor(args.policy)
+    except PolicyFileError as e:
+        raise UsageError(str(e)) from None
     config = dataclasses.replace(TrainConfig().task, hole_xy_error=args.hole_xy_error, horizon=60)
     episode = TaskEpisode("peg_in_hole", config, residual_actor=actor)
     for seed in range(args.seed, args.seed + args.tries):

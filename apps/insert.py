@@ -20,10 +20,10 @@ import argparse
 import sys
 
 
-from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, checked, float_in,
-                         input_file, length_m, positive_int, prepare_output, run_main, seed,
-                         serve_until_interrupted, start_meshcat, write_json)
-from apps.run_task import add_workers_argument, check_workers, print_summary
+from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, add_workers_argument,
+                         check_workers, checked, float_in, input_file, length_m, positive_int,
+                         prepare_output, run_main, save_replay, seed, serve_until_interrupted,
+                         start_meshcat, write_json)
 
 
 def build_parser():
@@ -47,9 +47,11 @@ def build_parser():
     p.add_argument("--friction", default=None, choices=["small", "big"],
                    help="Coulomb friction: small (0.3) or big (1.0), thesis figure 6.3; "
                         "default: the scenario file's")
-    p.add_argument("--hole-xy-error", type=length_m(0.0, 0.05), default=None,
+    p.add_argument("--pose-error", "--hole-xy-error", dest="hole_xy_error",
+                   type=length_m(0.0, 0.05), default=None,
                    help="radius (m) of the disk from which the hole-estimate error is drawn "
-                        "(default: the scenario file's; 0 in the thesis scenario)")
+                        "(default: the scenario file's; 0 in the thesis scenario; "
+                        "--hole-xy-error is its old name)")
     p.add_argument("--horizon", type=positive_int, default=None,
                    help="learning steps per episode (default: the scenario file's, 60)")
     p.add_argument("--mixer", choices=["constant", "region", "decayed"], default="region",
@@ -70,118 +72,61 @@ def build_parser():
 
 def load_residual(name):
     """The actor of ``residual:PATH``, or None for the scripted policies."""
-    if not name.startswith("residual:"):
-        return None
-    from models.residual_actor import PolicyFileError, load_actor
+    from diagrams.peg_in_hole_baselines import LoadResidual
+    from models.residual_actor import PolicyFileError
     try:
-        return load_actor(name.split(":", 1)[1])
+        return LoadResidual(name)
     except PolicyFileError as e:
         raise UsageError(str(e)) from None
 
 
-def observing(config, actor):
-    """The task config observing what the actor was trained on (its policy
-    file records the observation: size, wrench, tilt, history)."""
-    import dataclasses
-    from diagrams.peg_in_hole import ObservationConfig
-    if actor is None:
-        return config
-    return dataclasses.replace(config, observation=ObservationConfig(
-        wrench=actor.wrench, tilt=actor.tilt, history=actor.history)).validate()
-
-
 def make_policy(name, config):
-    import dataclasses
-    from diagrams.baselines import NominalPolicy, SpiralSearchPolicy
-    if name.startswith("residual:"):
-        actor = load_residual(name)
-        if actor.history > 1:       # a stacked actor acts from outside the diagram
-            from diagrams.baselines import ActorPolicy
-            return ActorPolicy(actor)
-        return NominalPolicy()
-    if name == "nominal":
-        return NominalPolicy()
-    if name == "spiral":
-        return checked("--scenario (spiral)", lambda: SpiralSearchPolicy(
-            lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
-            **dataclasses.asdict(config.spiral)))
-    raise UsageError(f"unknown policy {name!r}: use nominal or spiral")
-
-
-FRICTION = {"small": 0.3, "big": 1.0}
+    """(policy, config, builder options) of a policy name (UsageError if bad)."""
+    from diagrams.peg_in_hole_baselines import MakePolicy
+    load_residual(name)
+    return checked("--scenario (spiral)" if name == "spiral" else "--policy",
+                   MakePolicy, name, config)
 
 
 def make_task_config(args):
     """The scenario file's config with the command line's geometry, grasp,
     friction, mixer, estimate error and horizon (each only where given)."""
-    import dataclasses
-    from diagrams.scenario import FingerGrasp, WeldGrasp
+    from diagrams.peg_in_hole import Configure
     from diagrams.tasks import load_task_config
-    from models.scenes.peg_hole import peg_hole_preset
     if args.scenario:
         input_file(args.scenario, "--scenario", suffixes=(".yaml", ".yml"))
     config = checked("--scenario", load_task_config, "peg_in_hole", args.scenario)
-    mixer = dataclasses.replace(config.mixer, mode=args.mixer)
-    if args.lam is not None:
-        mixer.lam = args.lam
-    scene = config.scene
-    if args.preset is not None:
-        scene = peg_hole_preset(args.preset, friction=scene.friction,
-                                wall_contact=scene.wall_contact, top_contact=scene.top_contact)
-    extra = {k: v for k, v in (("wall_contact", args.wall_contact),
-                               ("top_contact", args.top_contact)) if v is not None}
-    if args.friction is not None:
-        extra["friction"] = FRICTION[args.friction]
-    scene = dataclasses.replace(scene, **extra)
-    grasp = config.scenario.grasp
-    if args.grasp == "weld":
-        grasp = WeldGrasp()
-    elif args.grasp == "friction" and not isinstance(grasp, FingerGrasp):
-        grasp = FingerGrasp()
-    changes = {k: v for k, v in (("hole_xy_error", args.hole_xy_error),
-                                 ("horizon", args.horizon)) if v is not None}
-    return checked("--hole-xy-error/--horizon/--lam", lambda: dataclasses.replace(
-        config, mixer=mixer, **changes, scenario=dataclasses.replace(
-            config.scenario, scene=scene, grasp=grasp)).validate())
-
-
-def grasp_name(config) -> str:
-    from diagrams.scenario import FingerGrasp
-    return "friction" if isinstance(config.scenario.grasp, FingerGrasp) else "weld"
-
-
-def preset_name(scene) -> str:
-    from models.scenes.peg_hole import PRESETS, peg_hole_preset
-    for name in PRESETS:
-        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact,
-                           top_contact=scene.top_contact) == scene:
-            return name
-    return "custom"
+    return checked("--hole-xy-error/--horizon/--lam", Configure, config, preset=args.preset,
+                   grasp=args.grasp, friction=args.friction, wall_contact=args.wall_contact,
+                   top_contact=args.top_contact, mixer=args.mixer, lam=args.lam,
+                   hole_xy_error=args.hole_xy_error, horizon=args.horizon)
 
 
 def run_policy(args, name, meshcat=None):
     """Run args.episodes seeded episodes with one policy; return the summary."""
     import dataclasses
-    from apps.run_task import run_episodes, summarize
-    actor = load_residual(name)
-    config = observing(make_task_config(args), actor)
-    options = {} if actor is None or actor.history > 1 else {"residual_actor": actor}
-    records, interrupted = run_episodes(
-        "peg_in_hole", config, args.episodes, args.seed, policy=make_policy(name, config),
-        meshcat=meshcat, record=args.record, desc=name.split("/")[-1],
-        workers=args.workers, **options)
-    if not records:
+
+    from diagrams.peg_in_hole import GraspName, PresetName
+    from frontend.runtime import RunEpisodes, Summarize
+    policy, config, options = make_policy(name, make_task_config(args))
+    runs = RunEpisodes("peg_in_hole", config, range(args.seed, args.seed + args.episodes),
+                       args.workers, policy=policy, builder_options=options, meshcat=meshcat,
+                       record=bool(args.record), desc=name.split("/")[-1])
+    if args.record:
+        save_replay(runs.visualizer, meshcat, args.record)
+    if not runs.records:
         raise KeyboardInterrupt
-    return dict(policy=name, preset=preset_name(config.scene), grasp=grasp_name(config),
-                friction=config.scene.friction, wall_contact=config.scene.wall_contact,
-                top_contact=config.scene.top_contact,
-                radial_clearance_m=config.scene.radial_clearance,
+    scene = config.scene
+    return dict(policy=name, preset=PresetName(scene), grasp=GraspName(config),
+                friction=scene.friction, wall_contact=scene.wall_contact,
+                top_contact=scene.top_contact, radial_clearance_m=scene.radial_clearance,
                 hole_xy_error=config.hole_xy_error, horizon=config.horizon,
                 observation=dataclasses.asdict(config.observation),
-                seed=args.seed, **summarize(records, interrupted))
+                seed=args.seed, **Summarize(runs.records, runs.interrupted))
 
 
 def main_impl(argv=None):
+    from frontend.runtime import SummaryLine
     args = build_parser().parse_args(argv)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     prepare_output(args.record, "--record", suffixes=(".html",))
@@ -190,7 +135,6 @@ def main_impl(argv=None):
         raise UsageError(f"--policy {args.policy!r}: an empty policy name")
     make_task_config(args)                  # validate before anything runs
     for name in names:                      # refuse bad policies before running any
-        load_residual(name)
         make_policy(name, make_task_config(args))
     if args.record and len(names) > 1:
         raise UsageError("--record takes one policy")
@@ -200,7 +144,7 @@ def main_impl(argv=None):
     for name in names:
         summary = run_policy(args, name, meshcat)
         summaries.append(summary)
-        print_summary(name, summary)
+        print(SummaryLine(name, summary))
         if summary.get("interrupted"):
             break
     if json_path:

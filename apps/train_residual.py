@@ -29,11 +29,11 @@ import sys
 
 from apps.common import (ArgumentParser, UsageError, input_file, int_in, length_m, positive_int,
                          prepare_output, run_main, seed)
+from models.scenes.peg_hole import FRICTION
 
 MAX_HOLE_XY_ERROR = 0.05   # m: beyond the block's half width the task makes no sense
 MAX_END_DEPTH = 0.13       # m: the hole's depth (preset thesis)
 MAX_HORIZON = 100000
-FRICTIONS = {"small": 0.3, "big": 1.0}
 
 
 def build_parser():
@@ -48,7 +48,7 @@ def build_parser():
     p.add_argument("--hole-xy-error", type=length_m(0.0, MAX_HOLE_XY_ERROR),
                    help=f"hole position estimate error (m, 0 to {MAX_HOLE_XY_ERROR})")
     p.add_argument("--mixer", choices=["constant", "region", "decayed"])
-    p.add_argument("--friction", choices=sorted(FRICTIONS), help="small (0.3) or big (1.0)")
+    p.add_argument("--friction", choices=sorted(FRICTION), help="small (0.3) or big (1.0)")
     p.add_argument("--start", choices=["table", "above_hole"], help="where episodes start")
     p.add_argument("--horizon", type=int_in(1, MAX_HORIZON), help="learning steps per episode")
     p.add_argument("--end-depth", type=length_m(0.0, MAX_END_DEPTH),
@@ -80,7 +80,7 @@ def load_config(args):
     for name, value in (("td3.total_steps", args.steps), ("seed", args.seed), ("td3.n_envs", args.envs),
                         ("task.hole_xy_error", args.hole_xy_error), ("task.mixer.mode", args.mixer),
                         ("task.horizon", args.horizon), ("env.end_depth", args.end_depth),
-                        ("task.scenario.scene.friction", FRICTIONS.get(args.friction))):
+                        ("task.scenario.scene.friction", FRICTION.get(args.friction))):
         if value is not None:
             changes[name] = value
     c = replace(c, **changes)

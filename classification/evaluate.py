@@ -24,6 +24,7 @@ import numpy as np
 
 from .conversions import to_sktime_panel
 from .presets import make_classifier
+from .labels import SHORT
 from .schema import CHANNELS, HAND_CHANNELS, OBJECT_CHANNELS, TASKS, Dataset
 from .dtw import kneighbors, vote
 
@@ -243,8 +244,7 @@ def plot(result, out_dir):
         written.append(p)
     hold = result["holdout"]["results"]
     classes = result["classes"]
-    short = {"pick_and_place": "PP", "peg_in_hole": "PH", "screw": "SCW"}
-    ticks = [short.get(c, c) for c in classes]
+    ticks = [SHORT.get(c, c) for c in classes]
     fig, axes = plt.subplots(1, len(hold), figsize=(3.0 * len(hold), 3.2))
     axes = np.atleast_1d(axes)
     for ax, (m, r) in zip(axes, hold.items()):

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .labels import LABELS
+
 HAND_LANDMARKS = (
     "wrist",
     "thumb_cmc",
@@ -41,7 +43,7 @@ OBJECT_CHANNELS = OBJECT_POSITION_CHANNELS + OBJECT_QUATERNION_CHANNELS
 CHANNELS = HAND_CHANNELS + OBJECT_CHANNELS
 N_CHANNELS = len(CHANNELS)  # 34
 TIME_COLUMN = "t"
-TASKS = ("pick_and_place", "peg_in_hole", "screw")
+TASKS = LABELS   # the classifier's labels (classification.labels)
 
 #: default longest landmark dropout (frames) that is filled by interpolation (0.17 s at 30 Hz)
 DEFAULT_MAX_GAP = 5

@@ -41,6 +41,16 @@ class TaskEpisode:
         self.steps = 0
         self.drawn = {}
 
+    def default_policy(self):
+        """The task's default policy (TaskSpec.default_policy) where the diagram
+        takes a residual, else None; ValueError if the task declares none."""
+        if not self.takes_residual:
+            return None
+        if self.spec.default_policy is None:
+            raise ValueError(f"the {self.spec.name} diagram takes a residual a_l and the task "
+                             "declares no default policy: give one")
+        return self.spec.default_policy()
+
     def port(self, name):
         """The value of one of the task diagram's output ports now."""
         return self.diagram.GetOutputPort(name).Eval(self.context)
@@ -123,7 +133,11 @@ class TaskEpisode:
 def run_episode(episode: TaskEpisode, policy=None, seed: int = 0, on_step=None,
                 **reset_options) -> dict:
     """Run one seeded episode; ``policy`` (reset(seed), __call__(obs) -> a_l)
-    drives a diagram that takes a residual, else None. Returns its record."""
+    drives a diagram that takes a residual (None: the task's default policy).
+    Returns its record: the fields every task has, then the task's
+    ``TaskSpec.record`` and what its reset drew."""
+    if policy is None:
+        policy = episode.default_policy()
     t0 = time.perf_counter()
     obs = episode.reset(seed, **reset_options)
     if policy is not None:

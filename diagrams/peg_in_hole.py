@@ -301,3 +301,62 @@ def ZeroResidual():
     (the nominal region policy alone)."""
     from diagrams.peg_in_hole_baselines import NominalPolicy
     return NominalPolicy()
+
+
+def Configure(config: PegInHoleConfig, *, preset=None, grasp=None, friction=None,
+              wall_contact=None, top_contact=None, mixer=None, lam=None, hole_xy_error=None,
+              horizon=None) -> PegInHoleConfig:
+    """The config with the thesis's options replaced where given: ``preset``
+    (models.scenes.peg_hole.PRESETS: thesis or tight geometry, keeping the
+    friction and contact models), ``grasp`` (weld or friction), ``friction``
+    (small or big, models.scenes.peg_hole.FRICTION), the contact models of the
+    walls and the top, the mixer mode and its ``lam``, the hole estimate error
+    (m) and the horizon; validated (ValueError naming the field)."""
+    from diagrams.scenario import FingerGrasp, WeldGrasp
+    from models.scenes.peg_hole import FRICTION, peg_hole_preset
+    m = dataclasses.replace(config.mixer, **{k: v for k, v in (("mode", mixer), ("lam", lam))
+                                             if v is not None})
+    scene = config.scene
+    if preset is not None:
+        scene = peg_hole_preset(preset, friction=scene.friction,
+                                wall_contact=scene.wall_contact, top_contact=scene.top_contact)
+    extra = {k: v for k, v in (("wall_contact", wall_contact), ("top_contact", top_contact))
+             if v is not None}
+    if friction is not None:
+        extra["friction"] = FRICTION[friction]
+    scene = dataclasses.replace(scene, **extra)
+    g = config.scenario.grasp
+    if grasp == "weld":
+        g = WeldGrasp()
+    elif grasp == "friction" and not isinstance(g, FingerGrasp):
+        g = FingerGrasp()
+    changes = {k: v for k, v in (("hole_xy_error", hole_xy_error), ("horizon", horizon))
+               if v is not None}
+    return dataclasses.replace(config, mixer=m, **changes, scenario=dataclasses.replace(
+        config.scenario, scene=scene, grasp=g)).validate()
+
+
+def GraspName(config: PegInHoleConfig) -> str:
+    """friction (the peg between the fingers) or weld."""
+    from diagrams.scenario import FingerGrasp
+    return "friction" if isinstance(config.scenario.grasp, FingerGrasp) else "weld"
+
+
+def PresetName(scene: PegHoleScene) -> str:
+    """The preset whose geometry the scene has (its friction and contact models
+    aside), or custom."""
+    from models.scenes.peg_hole import PRESETS, peg_hole_preset
+    for name in PRESETS:
+        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact,
+                           top_contact=scene.top_contact) == scene:
+            return name
+    return "custom"
+
+
+def Observing(config: PegInHoleConfig, actor) -> PegInHoleConfig:
+    """The config observing what a residual actor was trained on (its policy
+    file records the observation: wrench, tilt, history); unchanged for None."""
+    if actor is None:
+        return config
+    return dataclasses.replace(config, observation=ObservationConfig(
+        wrench=actor.wrench, tilt=actor.tilt, history=actor.history)).validate()

@@ -101,3 +101,36 @@ class ActorPolicy:
 
     def __call__(self, observation):
         return self.actor.act(self.stacked(observation))
+
+
+def LoadResidual(name: str):
+    """The actor of a policy name ``residual:PATH``, or None for the scripted
+    policies; models.residual_actor.PolicyFileError for a bad file."""
+    if not name.startswith("residual:"):
+        return None
+    from models.residual_actor import load_actor
+    return load_actor(name.split(":", 1)[1])
+
+
+def MakePolicy(name: str, config):
+    """A peg-in-hole policy by name: ``nominal`` (a_l = 0), ``spiral`` (the
+    config's SpiralConfig) or ``residual:PATH`` (a trained actor: inside the
+    diagram, or from outside it over a stack of observations). Returns
+    (policy run from outside the diagram, the config observing what the actor
+    was trained on, builder options); ValueError for an unknown name or a bad
+    spiral, PolicyFileError for a bad actor file."""
+    import dataclasses
+
+    from diagrams.peg_in_hole import Observing
+    actor = LoadResidual(name)
+    if actor is not None:
+        config = Observing(config, actor)
+        if actor.history > 1:        # a stacked actor acts from outside the diagram
+            return ActorPolicy(actor), config, {}
+        return NominalPolicy(), config, {"residual_actor": actor}
+    if name == "nominal":
+        return NominalPolicy(), config, {}
+    if name == "spiral":
+        return SpiralSearchPolicy(lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
+                                  **dataclasses.asdict(config.spiral)), config, {}
+    raise ValueError(f"unknown policy {name!r}: use nominal, spiral or residual:PATH")

@@ -615,10 +615,12 @@ def cases() -> list:
     C += _numbers("reproduce", R, "--seed", ["-1", "x"])
     C += [Case("reproduce", R + ["--task", "juggle"], "--task", "--task unknown"),
           Case("reproduce", R + ["--model", "{in}/missing.npz"], "--model", "--model missing"),
-          Case("reproduce", R + ["--calibration", "{in}/calib_bad.yaml"], "calib_bad",
-               "--calibration 2 values"),
-          Case("reproduce", R + ["--calibration", "{in}/missing.yaml"], "--calibration",
-               "--calibration missing"),
+          Case("reproduce", R + ["--table-frame", "{in}/calib_bad.yaml"], "calib_bad",
+               "--table-frame 2 values"),
+          Case("reproduce", R + ["--table-frame", "{in}/missing.yaml"], "--table-frame",
+               "--table-frame missing"),
+          Case("reproduce", R + ["--calibration", "{in}/missing.yaml"], "--table-frame",
+               "--calibration (the old name of --table-frame) missing"),
           Case("reproduce", ["{in}/good.csv", "--host", "no.such.host.invalid"], "--host",
                "--host unresolvable")]
     C += _unwritable("reproduce", R, "--json", ".json")

@@ -157,16 +157,17 @@ def test_parallel_evaluation_equals_serial(ray_local):
     """4 seeded episodes across 2 Ray workers: the serial run's records (but wall time), in
     seed order; the residual actor and the policy travel to the workers."""
     import dataclasses
-    from apps.insert import make_policy
-    from apps.run_task import run_episodes
+    from diagrams.peg_in_hole_baselines import NominalPolicy
     from diagrams.tasks import load_task_config
+    from frontend.runtime import RunEpisodes
     from models.residual_actor import load_actor
     config = dataclasses.replace(load_task_config("peg_in_hole"), hole_xy_error=0.008, horizon=8)
     actor = load_actor(ROOT / "models" / "policies" / "residual.pt")
     runs = {}
     for workers in (1, 2):
-        records, interrupted = run_episodes("peg_in_hole", config, 4, 300, policy=make_policy("nominal", config),
-                                            workers=workers, ray=ray_local, residual_actor=actor)
+        records, interrupted = RunEpisodes("peg_in_hole", config, range(300, 304), workers,
+                                           policy=NominalPolicy(), ray=ray_local,
+                                           builder_options=dict(residual_actor=actor))
         assert not interrupted
         runs[workers] = [{k: v for k, v in r.items() if k != "wall_s"} for r in records]
     assert [r["seed"] for r in runs[2]] == [300, 301, 302, 303]

@@ -5,10 +5,11 @@ import json
 import pytest
 
 from apps import reproduce
-from classification.demonstration import TASKS as LABELS
-from classification.demonstration import write_csv
+from classification.io_csv_npz import write_csv
+from classification.labels import LABELS
 from classification.synthesize import SynthesisConfig, synthesize_with_truth
 from diagrams.tasks import TASKS
+from frontend.runtime import DEFAULT_TABLE_FRAME
 
 # Held-out seeds (training uses the synthetic set of seed 0). 920025 is a
 # peg-in-hole demonstration the calibrated model is unsure of: pick_and_place
@@ -29,7 +30,7 @@ def test_the_registry_maps_every_classifier_label_to_a_task():
     assert set(LABELS) == set(TASKS)
     for label in LABELS:
         spec = TASKS[label]
-        assert callable(spec.make) and callable(spec.reset) and callable(spec.from_demo)
+        assert callable(spec.make) and callable(spec.reset) and callable(spec.from_demonstration)
 
 
 @pytest.mark.parametrize("task", sorted(DEMO_SEED))
@@ -63,7 +64,7 @@ def test_a_demonstration_is_performed_with_its_parameters(tmp_path):
     assert run["success"] and run["episode"]["success"]
     # The hole the policy aimed at is the demonstration's, mapped to the world.
     hole = run["parameters"]["hole"]["position"]
-    assert hole[0] == pytest.approx(reproduce.DEFAULT_CALIBRATION["xyz"][0], abs=0.16)
+    assert hole[0] == pytest.approx(DEFAULT_TABLE_FRAME["xyz"][0], abs=0.16)
 
 
 def test_a_low_confidence_demonstration_exits_3_and_writes_nothing(tmp_path, capsys):

@@ -75,11 +75,13 @@ class OracleResidual:
 def main_impl(argv=None):
     args = build_parser().parse_args(argv)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
-    from apps.insert import build_parser as insert_parser, make_task_config
-    from apps.run_task import summarize
     from diagrams.episode import TaskEpisode, run_episode
-    config = make_task_config(insert_parser().parse_args(
-        ["--preset", "tight", "--grasp", "friction", "--hole-xy-error", str(args.hole_xy_error)]))
+    from diagrams.peg_in_hole import Configure
+    from diagrams.tasks import load_task_config
+    from frontend.runtime import Summarize
+    # apps.insert --preset tight --grasp friction --hole-xy-error E (its mixer: region)
+    config = Configure(load_task_config("peg_in_hole"), preset="tight", grasp="friction",
+                       mixer="region", hole_xy_error=args.hole_xy_error)
     episode = TaskEpisode("peg_in_hole", config)
     oracle = OracleResidual(episode, config.mixer.lam, config.scene.hole_depth, args.lift,
                             args.aligned)
@@ -91,7 +93,7 @@ def main_impl(argv=None):
               f"{r['slip_steps']} steps, final distance {r['final_distance_m']:.4f} m", flush=True)
     summary = dict(study="oracle residual", lift=args.lift, aligned_m=args.aligned,
                    hole_xy_error=args.hole_xy_error,
-                   seed=args.seed, **summarize(records))
+                   seed=args.seed, **Summarize(records))
     print(f"oracle: success {summary['success_rate']:.0%} over {len(records)} episodes, "
           f"{summary['slip_count']} with a slip")
     if json_path:

@@ -36,6 +36,8 @@ from models.scenes.contact import AddTable, contact_properties
 from models.scenes.handles import SceneHandles
 
 PRESETS = ("thesis", "tight")
+#: Coulomb friction of the thesis's conditions (figure 6.3): small and big.
+FRICTION = {"small": 0.3, "big": 1.0}
 # Where the peg's top sits along the hand's z axis (m): below the hand body,
 # so that the finger tips (down to z = 0.1129 m) cover 21 mm of the peg.
 PEG_TOP_IN_HAND_Z = 0.092
