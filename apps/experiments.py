@@ -231,10 +231,10 @@ def fig64(args):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from systems.control.trajectory_substepper import MAX_TRANSLATION
     steps = [r["step"] for r in log]
+    limit = config.scenario.substepper.max_translation     # the mixer's scale of a_l (m)
     for r in log:        # what the residual adds to a_t: (1 - lambda) a_l, in m
-        r["mixed_a_l"] = ((1 - r["lam"]) * MAX_TRANSLATION * np.array(r["a_l"][:3])).tolist()
+        r["mixed_a_l"] = ((1 - r["lam"]) * limit * np.array(r["a_l"][:3])).tolist()
     fig, axes = plt.subplots(1, 3, figsize=(16, 4))
     for ax, key, unit in ((axes[0], "a_n", "m"), (axes[1], "a_l", "normalised"),
                           (axes[2], "mixed_a_l", "m, (1 - lambda) a_l")):

@@ -5,7 +5,8 @@
 
 Names: every task of the registry (its shipped scenario, or --scenario), and
 ``station`` / ``compliant`` (the station alone, or with the controller and
-sub-stepper, of the peg-in-hole scenario or of --scenario's).
+sub-stepper, of the peg-in-hole scenario or of --scenario's: the task that the
+file names by its top-level tag, e.g. ``!PickAndPlace``).
 """
 
 from __future__ import annotations
@@ -20,35 +21,22 @@ from apps.common import (ArgumentParser, UsageError, checked, input_file, nonneg
 
 
 def names():
-    from diagrams.tasks import TASKS
-    return ("station", "compliant", *sorted(TASKS))
+    from diagrams.tasks import ordered
+    return ("station", "compliant", *ordered())
 
 
 def build(name, scenario_file=None):
     """The named diagram, from the given task config file or the default."""
     from diagrams.compliant import MakeCompliantStation
     from diagrams.station import MakeStation
-    from diagrams.tasks import TASKS, load_task_config
+    from diagrams.tasks import TASKS, load_task_config, task_of_file
     if name in TASKS:
         config = checked("--scenario", load_task_config, name, scenario_file)
         return TASKS[name].make(config).diagram
-    task = _task_of(scenario_file) if scenario_file else "peg_in_hole"
-    scenario = load_task_config(task, scenario_file).scenario
+    task = checked("--scenario", task_of_file, scenario_file) if scenario_file else "peg_in_hole"
+    scenario = checked("--scenario", load_task_config, task, scenario_file).scenario
     return MakeStation(scenario).diagram if name == "station" else \
         MakeCompliantStation(scenario).diagram
-
-
-def _task_of(path):
-    """The task whose config type reads this file."""
-    from diagrams.tasks import TASKS, load_task_config
-    errors = []
-    for task in TASKS:
-        try:
-            load_task_config(task, path)
-            return task
-        except ValueError as e:
-            errors.append(str(e))
-    raise UsageError(f"{path}: not a scenario of any task ({errors[0]})")
 
 
 def main_impl(argv=None):

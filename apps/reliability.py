@@ -101,8 +101,8 @@ def _model(args, log):
 
     if not args.test:
         return default_calibrated_model(args.method, seed=TRAIN_SEED, progress=log)
-    from classification.classifiers import make_classifier
-    from classification.demonstration import to_sktime_panel
+    from classification.presets import make_classifier
+    from classification.conversions import to_sktime_panel
     from classification.synthesize import clean, synthesize_dataset
 
     overrides = {"num_kernels": 84} if args.method == "minirocket" else {}
@@ -126,7 +126,7 @@ def _evaluate(clf, sets, bins):
     import numpy as np
 
     from classification.calibration import reliability
-    from classification.demonstration import to_sktime_panel
+    from classification.conversions import to_sktime_panel
 
     out = {}
     for name, ds in sets.items():
@@ -202,7 +202,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     _check_args(args)
     from classification.calibration import DEFAULT_MIN_CONFIDENCE, choose_min_confidence
-    from classification.demonstration import DemonstrationWarning
+    from classification.schema import DemonstrationWarning
 
     warnings.simplefilter("ignore", FutureWarning)
     warnings.simplefilter("ignore", DemonstrationWarning)

@@ -34,7 +34,10 @@ import numpy as np
 from sktime.classification.base import BaseClassifier
 
 from .estimator_base import COMMON_TAGS
-from .classifiers import MiniRocketClassifier, SVMClassifier, make_classifier, to_series_list
+from .minirocket import MiniRocketClassifier
+from .svm import SVMClassifier
+from .presets import make_classifier
+from .conversions import to_series_list
 
 __all__ = ["DEFAULT_MIN_CONFIDENCE", "CalibratedClassifier", "decision_scores", "proba_is_calibrated", "fit_temperature", "softmax",
            "default_calibrated_model", "calibrated_model_file", "calibration_cache_path", "reliability", "choose_min_confidence"]
@@ -166,7 +169,7 @@ class CalibratedClassifier(BaseClassifier):
     --------
     >>> import numpy as np
     >>> from classification.calibration import CalibratedClassifier
-    >>> from classification.classifiers import MiniRocketClassifier
+    >>> from classification.minirocket import MiniRocketClassifier
     >>> X = np.random.default_rng(0).normal(size=(12, 2, 12))
     >>> y = np.array(["a", "b"] * 6)
     >>> clf = CalibratedClassifier(MiniRocketClassifier(num_kernels=84, random_state=0), cv=3, random_state=0)
@@ -250,7 +253,7 @@ def default_calibrated_model(method="minirocket", seed=0, cv=5, progress=print):
     :func:`calibration_cache_path`; later calls fit the classifier once with that
     temperature (as ``model_io.load_model`` re-fits its stored model).
     """
-    from .demonstration import to_sktime_panel
+    from .conversions import to_sktime_panel
     from .synthesize import clean, synthesize_dataset
 
     path = calibration_cache_path(method, seed)
@@ -285,7 +288,7 @@ def calibrated_model_file(path, cv=5):
     """
     from sklearn.base import clone
 
-    from .demonstration import to_sktime_panel
+    from .conversions import to_sktime_panel
     from .model_io import load_model, read_meta
 
     stored, meta = load_model(path)

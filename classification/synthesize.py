@@ -68,7 +68,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .demonstration import CHANNELS, TASKS, Dataset, Demonstration
+from .schema import CHANNELS, Dataset, Demonstration
+from .labels import LABELS as TASKS
 from .task_parameters import ObjectPose, PegInHoleParameters, PickAndPlaceParameters, ScrewParameters
 
 CAMERA_HEIGHT = 0.40
@@ -476,7 +477,8 @@ def clean(dataset: Dataset, max_gap=None) -> Dataset:
     """Validate every demonstration (fills the short dropouts) as a reader would."""
     import warnings
 
-    from .demonstration import DEFAULT_MAX_GAP, DemonstrationWarning, validate
+    from .schema import DEFAULT_MAX_GAP, DemonstrationWarning
+    from .validation import validate
 
     out = []
     with warnings.catch_warnings():

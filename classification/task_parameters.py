@@ -1,6 +1,6 @@
 """Task parameters taken from a demonstration's motion-capture channels (issue 12, item 3).
 
-A demonstration (:class:`classification.demonstration.Demonstration`) holds the object's
+A demonstration (:class:`classification.schema.Demonstration`) holds the object's
 pose from motion capture: position ``obj_x, obj_y, obj_z`` (m) and orientation quaternion
 ``obj_qw .. obj_qz`` of the object frame O, both in the **table frame T** of the recording
 set-up (origin on the table surface, z up). From it this module takes, per primitive:
@@ -37,7 +37,7 @@ Robustness (the recording's models, :mod:`classification.synthesize`):
 * yaw is unwrapped over the valid samples; across a gap the multiple of 2 pi is chosen
   next to the yaw extrapolated with the rate before the gap.
 
-:class:`Calibration` is the rigid transform X_WT (table frame T in the robot's world W) as
+:class:`TableFrame` (formerly ``Calibration``) is the rigid transform X_WT (table frame T in the robot's world W) as
 xyz (m) + roll-pitch-yaw (rad, Drake's convention R = Rz(yaw) Ry(pitch) Rx(roll)), loaded
 from YAML with ``pydrake.common.yaml.yaml_load_typed``; :func:`to_world` maps extracted
 parameters into W. Everything else is plain numpy.
@@ -50,11 +50,11 @@ from typing import ClassVar, Union
 
 import numpy as np
 
-from .demonstration import CHANNELS, OBJECT_POSITION_CHANNELS, OBJECT_QUATERNION_CHANNELS
+from .schema import CHANNELS, OBJECT_POSITION_CHANNELS, OBJECT_QUATERNION_CHANNELS
 
 __all__ = [
     "ObjectPose", "PickAndPlaceParameters", "PegInHoleParameters", "ScrewParameters", "TaskParameters",
-    "ExtractionConfig", "ObjectTrack", "TaskParameterError", "Calibration", "load_calibration",
+    "ExtractionConfig", "ObjectTrack", "TaskParameterError", "TableFrame", "load_table_frame", "Calibration", "load_calibration",
     "object_track", "resting_segments", "extract_pick_and_place", "extract_peg_in_hole", "extract_screw",
     "extract_task_parameters", "to_world", "EXTRACTORS",
 ]
@@ -344,7 +344,7 @@ EXTRACTORS = {
 
 
 def extract_task_parameters(demo, task: str, config: ExtractionConfig = ExtractionConfig()) -> TaskParameters:
-    """The parameters of ``task`` (a label of :data:`classification.demonstration.TASKS`), in T."""
+    """The parameters of ``task`` (a label of :data:`classification.labels.LABELS`), in T."""
     if task not in EXTRACTORS:
         raise ValueError(f"unknown task {task!r}; choose from {', '.join(EXTRACTORS)}")
     return EXTRACTORS[task](demo, config)
@@ -355,7 +355,7 @@ def extract_task_parameters(demo, task: str, config: ExtractionConfig = Extracti
 
 
 @dataclass
-class Calibration:
+class TableFrame:
     """X_WT: the recording set-up's table frame T in the robot's world frame W.
 
     xyz: p_WT, position of T's origin in W (m). rpy: roll, pitch, yaw of R_WT (rad), Drake's
@@ -382,19 +382,24 @@ class Calibration:
         """p_WT (3,) in m."""
         return np.asarray(self.xyz, dtype=float).reshape(3)
 
-    def validate(self) -> "Calibration":
+    def validate(self) -> "TableFrame":
         if len(self.xyz) != 3 or len(self.rpy) != 3 or not np.isfinite(list(self.xyz) + list(self.rpy)).all():
             raise ValueError(f"calibration needs 3 finite xyz (m) and 3 finite rpy (rad), got {self.xyz}, {self.rpy}")
         return self
 
 
-def load_calibration(filename=None, *, data=None, child_name=None) -> Calibration:
-    """Read a :class:`Calibration` from a YAML file (or ``data``, a YAML string) with
+def load_table_frame(filename=None, *, data=None, child_name=None) -> TableFrame:
+    """Read a :class:`TableFrame` from a YAML file (or ``data``, a YAML string) with
     ``yaml_load_typed``; ``child_name`` picks a key such as ``calibration`` of a scenario."""
     from pydrake.common.yaml import yaml_load_typed
 
     kw = {"filename": str(filename)} if filename is not None else {"data": data}
-    return yaml_load_typed(schema=Calibration, child_name=child_name, **kw).validate()
+    return yaml_load_typed(schema=TableFrame, child_name=child_name, **kw).validate()
+
+
+#: Deprecated names: the table frame was called the calibration.
+Calibration = TableFrame
+load_calibration = load_table_frame
 
 
 def _pose_to_world(pose, R, p):
@@ -405,7 +410,7 @@ def _pose_to_world(pose, R, p):
     return ObjectPose(position=R @ pose.position + p, yaw=math.atan2(R_WO[1, 0], R_WO[0, 0]), frame="world")
 
 
-def to_world(params: TaskParameters, calibration: Calibration) -> TaskParameters:
+def to_world(params: TaskParameters, calibration: TableFrame) -> TaskParameters:
     """The same parameters in the robot's world W: p_WO = R_WT p_TO + p_WT, yaw of R_WT R_z(yaw).
 
     The screw's axis direction becomes R_WT z_T; its turns keep their sign about that

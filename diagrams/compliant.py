@@ -51,8 +51,8 @@ def AddCompliantStack(builder, scenario: Scenario) -> CompliantStack:
                     controller.GetInputPort("panda_state"))
     builder.Connect(controller.GetOutputPort("tau"),
                     station_system.GetInputPort("panda_actuation"))
-    builder.Connect(controller.GetOutputPort("X_WC"), substepper.GetInputPort("X_WP"))
-    builder.Connect(substepper.GetOutputPort("X_WP_desired"),
+    builder.Connect(controller.GetOutputPort("X_WC"), substepper.GetInputPort("X_WC"))
+    builder.Connect(substepper.GetOutputPort("X_WC_desired"),
                     controller.GetInputPort("X_WC_desired"))
     return CompliantStack(station, station_system, controller, substepper)
 
@@ -90,8 +90,8 @@ def MakeCompliantStation(scenario: Scenario, meshcat=None) -> CompliantStation:
     builder.ExportOutput(stack.controller.GetOutputPort("tau"), "tau")
     builder.ExportOutput(stack.controller.GetOutputPort("diagnostics"), "diagnostics")
     builder.ExportOutput(stack.controller.GetOutputPort("X_WC"), "X_WC")
-    builder.ExportOutput(stack.substepper.GetOutputPort("X_WP_desired"), "X_WC_desired")
-    builder.ExportOutput(stack.substepper.GetOutputPort("X_WP_goal"), "X_WC_goal")
+    builder.ExportOutput(stack.substepper.GetOutputPort("X_WC_desired"), "X_WC_desired")
+    builder.ExportOutput(stack.substepper.GetOutputPort("X_WC_goal"), "X_WC_goal")
     builder.ExportOutput(stack.substepper.GetOutputPort("step_done"), "step_done")
     visualizer = AddVisualizers(builder, stack, scenario, meshcat) if meshcat else None
     diagram = builder.Build()

@@ -8,7 +8,7 @@ runner never looks for a port by name."""
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from diagrams.tasks import TASKS
 
@@ -27,6 +27,7 @@ class TaskEpisode:
         self.diagram = self.task.diagram
         self.takes_residual = self.task.takes_residual
         self.simulator = Simulator(self.diagram)
+        ApplySimulatorConfig(self.config.scenario.simulator_config, self.simulator)
         self.context = self.simulator.get_mutable_context()
         self._default = self.diagram.CreateDefaultContext()
         self._substepper = self.task.stack.substepper

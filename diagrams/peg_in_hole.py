@@ -195,13 +195,15 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None) ->
         touch_band=tuple(n.touch_band), peg_radius=0.5 * scene.peg_diameter,
         block_half_width=(0.5 * scene.block_width if n.diagonal_approach else None)))
     m = config.mixer
+    limits = config.scenario.substepper
     mixer = builder.AddNamedSystem("mixer", LambdaMixer(
-        m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
+        m.mode, m.lam, max_translation=limits.max_translation,
+        max_rotation=limits.max_rotation, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
         inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0 else None)))
     builder.Connect(station.GetOutputPort("body_poses"), true_pose.GetInputPort("body_poses"))
     builder.Connect(true_pose.GetOutputPort("X_WF"), observer.GetInputPort("X_WP_true"))
     builder.Connect(controller.GetOutputPort("X_WC"), observer.GetInputPort("X_WP"))
-    builder.Connect(substepper.GetOutputPort("X_WP_goal"), observer.GetInputPort("X_WP_goal"))
+    builder.Connect(substepper.GetOutputPort("X_WC_goal"), observer.GetInputPort("X_WP_goal"))
     builder.Connect(observer.GetOutputPort("p_HP_estimated"), nominal.GetInputPort("p_HP"))
     builder.Connect(observer.GetOutputPort("p_HP_estimated"), mixer.GetInputPort("p_HP"))
     builder.Connect(nominal.GetOutputPort("a_n"), mixer.GetInputPort("a_n"))
@@ -250,15 +252,17 @@ def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:
 
 
 def ResetPegInHole(task: PegInHoleDiagram, config: PegInHoleConfig, context, rng,
-                   hole_error=None) -> dict:
+                   estimate: PegInHoleEstimate = None, hole_error=None) -> dict:
     """Seeded reset: the peg upright in the hand at a random start near the
     block (hand yaw of the home posture), the hole estimate error drawn (or
-    ``hole_error`` = (dx, dy, dyaw) given, e.g. from a demonstration).
-    Returns what was drawn."""
+    ``estimate`` given, e.g. from a demonstration; ``hole_error`` = (dx, dy,
+    dyaw) is its deprecated form). Returns what was drawn."""
     p_WP0 = initial_peg_position(config, rng)
     dx, dy, dyaw = draw_estimate_error(config.hole_xy_error, config.hole_yaw_error, rng)
     if hole_error is not None:
-        dx, dy, dyaw = hole_error
+        estimate = PegInHoleEstimate(dx=hole_error[0], dy=hole_error[1], dyaw=hole_error[2])
+    if estimate is not None:
+        dx, dy, dyaw = estimate.dx, estimate.dy, estimate.dyaw
     cplant = task.stack.controller.controller_plant()
     R_home = cplant.GetFrameByName(TOOL_FRAME).CalcPoseInWorld(
         cplant.CreateDefaultContext()).rotation()
@@ -284,7 +288,7 @@ def FromDemonstration(config: PegInHoleConfig, estimate, truth=None):
     scene = dataclasses.replace(config.scene, block_xy=[float(v) for v in truth.hole.position[:2]])
     config = dataclasses.replace(config, scenario=dataclasses.replace(config.scenario, scene=scene))
     dx, dy = estimate.hole.position[:2] - truth.hole.position[:2]
-    return config.validate(), dict(hole_error=(float(dx), float(dy), 0.0))
+    return config.validate(), dict(estimate=PegInHoleEstimate(float(dx), float(dy)))
 
 
 SHIPPED_RESIDUAL = Path(__file__).resolve().parents[1] / "models" / "policies" / "residual.pt"

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 
-from systems.control.trajectory_substepper import MAX_TRANSLATION
 
 
 class NominalPolicy:
@@ -29,9 +28,11 @@ class SpiralSearchPolicy:
     restarting from the centre beyond ``max_radius`` (m). The search stops
     once the peg's modelled bottom is ``inside_depth`` (m) below the block top,
     and ``lift`` (in [-1, 1], the residual's height component) sets the press.
+    ``max_translation`` (m): the sub-stepper's limit, to which the mixer scales a_l.
     Defaults: the values tuned at the thesis geometry (docs/results.md)."""
 
-    def __init__(self, *, lam: float, hole_depth: float, pitch: float = 0.006,
+    def __init__(self, *, lam: float, hole_depth: float, max_translation: float,
+                 pitch: float = 0.006,
                  arc_step: float = 0.004, max_radius: float = 0.014,
                  blocked_threshold: float = 0.002, lift: float = 0.0,
                  inside_depth: float = 0.005):
@@ -43,7 +44,9 @@ class SpiralSearchPolicy:
                 raise ValueError(f"{name} = {v}: must be positive (m)")
         if not -1 <= lift <= 1:
             raise ValueError(f"lift = {lift}: must be in [-1, 1]")
-        self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
+        if not max_translation > 0:
+            raise ValueError(f"max_translation = {max_translation}: must be positive (m)")
+        self._gain = 1.0 / ((1.0 - lam) * max_translation)
         self._top = hole_depth
         self._pitch, self._arc, self._rmax = pitch, arc_step, max_radius
         self._blocked = blocked_threshold
@@ -131,6 +134,8 @@ def MakePolicy(name: str, config):
     if name == "nominal":
         return NominalPolicy(), config, {}
     if name == "spiral":
-        return SpiralSearchPolicy(lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
-                                  **dataclasses.asdict(config.spiral)), config, {}
+        return SpiralSearchPolicy(
+            lam=config.mixer.lam, hole_depth=config.scene.hole_depth,
+            max_translation=config.scenario.substepper.max_translation,
+            **dataclasses.asdict(config.spiral)), config, {}
     raise ValueError(f"unknown policy {name!r}: use nominal, spiral or residual:PATH")

@@ -4,7 +4,8 @@ loaded from YAML with ``pydrake.common.yaml.yaml_load_typed``.
 It holds Drake's own ``MultibodyPlantConfig``, the robot, the grasp strategy
 (a tagged union: ``!WeldGrasp`` or ``!FingerGrasp``), the scene (``!PegHoleScene``,
 ``!PickPlaceScene``, ``!NutBoltScene``), the impedance controller's gains and the
-sub-stepper. No postponed annotations here: yaml_load_typed needs real types.
+sub-stepper, and Drake's ``SimulatorConfig`` (as ``hardware_sim.py``'s Scenario
+does), applied to every episode's Simulator. No postponed annotations here: yaml_load_typed needs real types.
 """
 
 from dataclasses import dataclass, field
@@ -12,6 +13,7 @@ from typing import Union
 
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
 
 from models.scenes import SCENES, NutBoltScene, PegHoleScene, PickPlaceScene
 
@@ -92,6 +94,9 @@ class Scenario:
     scene: Union[PegHoleScene, PickPlaceScene, NutBoltScene] = field(default_factory=PegHoleScene)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     substepper: SubstepperConfig = field(default_factory=SubstepperConfig)
+    # Drake's: the integrator (no continuous state here: the plant is discrete),
+    # the real-time rate (0: as fast as it can) and publishing.
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
     visualize_contact: bool = True
 
     def validate(self) -> "Scenario":

@@ -14,7 +14,7 @@ from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.nut_bolt import GetNutAngle, NutBoltScene, SetNutAngle
 from systems.screw.screw_observer import ScrewObserver
-from systems.screw.screw_policy import ScrewPolicy
+from systems.screw.screw_policy import ScrewPolicy, ScrewTuning
 
 
 def _default_scenario():
@@ -34,7 +34,7 @@ class ScrewConfig:
     """The task: a scenario with a NutBoltScene and a FingerGrasp; the
     estimate errors the policy sees (bolt xy disk radius m, nut yaw rad); the
     target (None: seated) in turns; the squeeze (N per finger); horizon in
-    learning steps."""
+    learning steps; the policy's tuning (ScrewTuning)."""
     scenario: Scenario = field(default_factory=_default_scenario)
     horizon: int = 400
     pose_error: float = 0.0
@@ -42,6 +42,7 @@ class ScrewConfig:
     target_turns: float | None = None
     grasp_force: float = 40.0
     seat_tolerance: float = 0.02       # rad of the joint from the target
+    policy: ScrewTuning = field(default_factory=ScrewTuning)
 
     @property
     def scene(self) -> NutBoltScene:
@@ -99,10 +100,12 @@ def MakeScrew(config: ScrewConfig, meshcat=None) -> ScrewDiagram:
     stack = AddCompliantStack(builder, config.scenario)
     station, controller, substepper = stack.station_system, stack.controller, stack.substepper
     target_z = None if config.target_turns is not None else scene.washer_thickness + scene.nut_height
+    joint7 = controller.controller_plant().GetJointByName("panda_joint7")
     policy = builder.AddNamedSystem("screw_policy", ScrewPolicy(
         across_flats=scene.across_flats, pitch=scene.pitch, grasp_force=config.grasp_force,
         target_turns=config.target_turns, seat_top_z=target_z,
-        period=config.scenario.plant_config.time_step))
+        q7_limits=(joint7.position_lower_limits()[0], joint7.position_upper_limits()[0]),
+        period=config.scenario.plant_config.time_step, tuning=config.policy))
     observer = builder.AddNamedSystem("observer", ScrewObserver(
         seat_tolerance=config.seat_tolerance, time_step=config.scenario.plant_config.time_step))
     estimate = builder.AddNamedSystem("nut_estimate", ConstantVectorSource(np.zeros(4)))

@@ -19,8 +19,10 @@ def read_demonstration(path, max_gap=None):
     """One demonstration from a CSV, NPZ or ``.ts`` file (each holding exactly
     one), validated by the classification readers (DemonstrationError,
     a ValueError naming file, line and column, on bad data)."""
-    from classification.demonstration import (DEFAULT_MAX_GAP, DemonstrationError, read_csv,
-                                              read_npz, read_ts, validate)
+    from classification.schema import DEFAULT_MAX_GAP, DemonstrationError
+    from classification.io_csv_npz import read_csv, read_npz
+    from classification.ts_format import read_ts
+    from classification.validation import validate
     path = Path(path)
     max_gap = DEFAULT_MAX_GAP if max_gap is None else max_gap
     if path.suffix not in DEMO_SUFFIXES:
@@ -46,7 +48,8 @@ def as_read(demo, max_gap=None):
     checked and repaired as reading it from a file would (gaps filled)."""
     import warnings
 
-    from classification.demonstration import DEFAULT_MAX_GAP, validate
+    from classification.schema import DEFAULT_MAX_GAP
+    from classification.validation import validate
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")       # the repairs are expected here
         return validate(demo.t, demo.values, demo.channels, label=demo.label,
@@ -73,7 +76,7 @@ def load_classifier(model_file=None, progress=None):
 
 
 def classify(classifier, demo) -> Classification:
-    from classification.demonstration import to_sktime_panel
+    from classification.conversions import to_sktime_panel
     proba = classifier.predict_proba(to_sktime_panel([demo.values]))[0]
     classes = [str(c) for c in classifier.classes_]
     probabilities = {c: float(p) for c, p in zip(classes, proba)}

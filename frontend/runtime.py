@@ -148,9 +148,9 @@ def ErrorsOf(task: str, config) -> dict:
 
 
 def DefaultTableFrame():
-    """The table frame of DEFAULT_TABLE_FRAME (classification.task_parameters.Calibration)."""
-    from classification.task_parameters import Calibration
-    return Calibration(**DEFAULT_TABLE_FRAME).validate()
+    """The table frame of DEFAULT_TABLE_FRAME (classification.task_parameters.TableFrame)."""
+    from classification.task_parameters import TableFrame
+    return TableFrame(**DEFAULT_TABLE_FRAME).validate()
 
 
 def LoadTableFrame(path=None):
@@ -161,7 +161,7 @@ def LoadTableFrame(path=None):
         return DefaultTableFrame()
     import yaml
 
-    from classification.task_parameters import load_calibration
+    from classification.task_parameters import load_table_frame
     try:
         with open(path, encoding="utf-8") as f:
             tree = yaml.safe_load(f)
@@ -169,7 +169,7 @@ def LoadTableFrame(path=None):
         raise ValueError(f"{path}: not YAML ({' '.join(str(e).split())})") from None
     child = "calibration" if isinstance(tree, dict) and "calibration" in tree else None
     try:
-        return load_calibration(path, child_name=child)
+        return load_table_frame(path, child_name=child)
     except (RuntimeError, ValueError, TypeError) as e:
         raise ValueError(f"{path}: {' '.join(str(e).split())}") from None
 

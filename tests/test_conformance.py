@@ -59,7 +59,7 @@ def _check_controller(system, context):
 
 def _check_substepper(system, context):
     assert system.GetOutputPort("step_count").Eval(context)[0] >= 1   # plans ran
-    X = system.GetOutputPort("X_WP_desired").Eval(context)
+    X = system.GetOutputPort("X_WC_desired").Eval(context)
     np.testing.assert_allclose(X.GetAsMatrix4(), np.eye(4), atol=1e-12)  # zero action: holds
 
 
@@ -91,14 +91,15 @@ CASES = {
         {"tau": 7, "diagnostics": 21, "X_WC": None}, {("panda_state", "tau"): False},
         _check_controller),
     TrajectorySubstepper: (
-        TrajectorySubstepper, {"action": np.zeros(6), "X_WP": RigidTransform()},
-        {"X_WP_desired": None, "X_WP_goal": None, "step_done": 1, "step_count": 1},
-        {("action", "X_WP_desired"): False}, _check_substepper),
+        lambda: TrajectorySubstepper(max_translation=0.01, max_rotation=np.pi / 50),
+        {"action": np.zeros(6), "X_WC": RigidTransform()},
+        {"X_WC_desired": None, "X_WC_goal": None, "step_done": 1, "step_count": 1},
+        {("action", "X_WC_desired"): False}, _check_substepper),
     NominalRegionPolicy: (
         lambda: NominalRegionPolicy(hole_depth=0.13), {"p_HP": [0.1, 0, 0.05]},
         {"a_n": 6, "region": 1}, {("p_HP", "a_n"): True}, _check_nominal),
     LambdaMixer: (
-        LambdaMixer, {"a_n": np.zeros(6), "a_l": np.zeros(6), "region": [1], "p_HP": np.zeros(3)},
+        lambda: LambdaMixer(max_translation=0.01, max_rotation=np.pi / 50), {"a_n": np.zeros(6), "a_l": np.zeros(6), "region": [1], "p_HP": np.zeros(3)},
         {"a_t": 6, "lambda": 1}, {("a_l", "a_t"): True},
         lambda s, c: np.testing.assert_array_equal(s.GetOutputPort("a_t").Eval(c), 0)),
     PegHoleObserver: (

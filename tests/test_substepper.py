@@ -2,23 +2,26 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from systems.control.trajectory_substepper import (MAX_ROTATION, TrajectorySubstepper,
-                                           clip_action)
+from systems.control.trajectory_substepper import TrajectorySubstepper, clip_action
+
+# The thesis's limits (SubstepperConfig's defaults): 10 mm and pi/50 rad a learning step.
+MAX_TRANSLATION, MAX_ROTATION = 0.010, np.pi / 50
+LIMITS = dict(max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION)
 
 
 def _run(action, ticks, X0=RigidTransform([0.4, 0.0, 0.3]), **kw):
-    sys = TrajectorySubstepper(**kw)
+    sys = TrajectorySubstepper(**{**LIMITS, **kw})
     ctx = sys.CreateDefaultContext()
     sys.Hold(ctx, X0)
     sys.GetInputPort("action").FixValue(ctx, action)
-    sys.GetInputPort("X_WP").FixValue(ctx, X0)
+    sys.GetInputPort("X_WC").FixValue(ctx, X0)
     from pydrake.systems.analysis import Simulator
     sim = Simulator(sys, ctx)
     setpoints, done = [], []
     for k in range(ticks):          # sample k follows the updates at 0 .. k ms
         sim.AdvanceTo((k + 0.5) * 1e-3)
         sys.GetInputPort("action").FixValue(ctx, np.zeros(6))   # only the first is taken
-        setpoints.append(RigidTransform(sys.GetOutputPort("X_WP_desired").Eval(ctx)))
+        setpoints.append(RigidTransform(sys.GetOutputPort("X_WC_desired").Eval(ctx)))
         done.append(sys.GetOutputPort("step_done").Eval(ctx)[0])
     return sys, setpoints, np.array(done)
 
@@ -33,10 +36,10 @@ def test_three_millimetres_in_thirty_subsetpoints():
 
 
 def test_a_25_mm_request_is_clipped_to_10_mm():
-    np.testing.assert_allclose(clip_action([0.025, 0, 0, 0, 0, 0])[:3], [0.01, 0, 0])
+    np.testing.assert_allclose(clip_action([0.025, 0, 0, 0, 0, 0], **LIMITS)[:3], [0.01, 0, 0])
     sys, sp, _ = _run([0.0, 0.025, 0, 0, 0, 0], 120, settle_ticks=0)
     np.testing.assert_allclose(sp[99].translation() - [0.4, 0, 0.3], [0, 0.01, 0], atol=1e-12)
-    a = clip_action([0, 0, 0, 1.0, 0, 0])
+    a = clip_action([0, 0, 0, 1.0, 0, 0], **LIMITS)
     assert np.linalg.norm(a[3:]) == pytest.approx(MAX_ROTATION)
 
 

@@ -199,7 +199,8 @@ def render_recording(out_dir, task="pick_and_place", seed=0, hand=True, max_fram
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out", help="folder to write video.avi, track.csv and calibration.yaml into")
-    p.add_argument("--task", default="pick_and_place", choices=("pick_and_place", "peg_in_hole", "screw"))
+    from classification.labels import LABELS
+    p.add_argument("--task", default="pick_and_place", choices=LABELS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-hand", action="store_true", help="render the table and the object only")
     p.add_argument("--depth", action="store_true", help="also write depth/NNNNN.png (16-bit, mm)")

@@ -53,10 +53,10 @@ class OracleResidual:
 
     def __init__(self, episode, lam: float, top: float, lift: float = 0.0,
                  aligned: float = 0.0003):
-        from systems.control.trajectory_substepper import MAX_TRANSLATION
         self._episode, self._top = episode, top
         self._lift, self._aligned = float(lift), float(aligned)
-        self._gain = 1.0 / ((1.0 - lam) * MAX_TRANSLATION)
+        # The mixer scales a_l to the sub-stepper's limit (m).
+        self._gain = 1.0 / ((1.0 - lam) * episode.config.scenario.substepper.max_translation)
 
     def reset(self, seed=None):
         pass

@@ -14,8 +14,10 @@ on leaving, also on Ctrl-C, so that no process is left behind.
   KeyboardInterrupt Ray raises in it, the finished run folders stay as they are, and
   the next call resumes the others.
 * :func:`run_episodes`: seeded episodes across ``workers`` Ray actors, each owning one
-  ``TaskEpisode`` (built once); the records come back in seed order, equal to the
-  serial run's but for their wall time.
+  ``TaskEpisode`` (built once) and running each seed with ``diagrams.episode.run_episode``,
+  the serial path's one function and record; the records come back in seed order, equal
+  to the serial run's but for their wall time. Callers go through
+  ``frontend.runtime.RunEpisodes(task, config, seeds, workers)``.
 
 Configs travel as YAML text (``yaml_dump_typed``): Drake's config structs do not pickle.
 """

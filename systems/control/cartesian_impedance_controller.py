@@ -90,14 +90,15 @@ class _Scratch:
 
 class CartesianImpedanceController(LeafSystem):
     """Inputs: ``panda_state`` (q, v: 7 + 7; rad, rad/s), ``X_WC_desired``
-    (RigidTransform of the controlled frame C in the world; abstract),
+    (RigidTransform of the controlled frame C, the plant's frame ``frame_name``, in
+    the world; abstract),
     ``V_WC_desired`` (spatial velocity (w, v) in the world, rad/s and m/s;
     optional, zero when not connected).
     Outputs: ``tau`` (7 Nm, the held command), ``diagnostics`` (pose error 6,
     unsaturated torque 7, saturation flags 7, max |tau| / limit), ``X_WC``
     (the controlled frame's pose from the measured joints and the grasp model)."""
 
-    def __init__(self, controller_plant, frame_name: str = "P", *,
+    def __init__(self, controller_plant, frame_name: str, *,
                  stiffness=(600, 600, 600, 1600, 1600, 1600),
                  damping_ratio: float = 1.0,
                  nullspace_stiffness: float = 10.0,

@@ -12,12 +12,9 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-MAX_TRANSLATION = 0.010           # m per learning step
-MAX_ROTATION = math.pi / 50       # rad per learning step
-
-
-def clip_action(a, max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION):
-    """Scale the translation (m) and rotation (rad) parts to their norm limits."""
+def clip_action(a, max_translation: float, max_rotation: float):
+    """Scale the translation (m) and rotation (rad) parts to their norm limits
+    (the scenario's SubstepperConfig.max_translation and max_rotation)."""
     a = np.asarray(a, dtype=float).copy()
     for sl, limit in ((slice(0, 3), max_translation), (slice(3, 6), max_rotation)):
         n = np.linalg.norm(a[sl])
@@ -45,14 +42,6 @@ class Plan:
     @property
     def done(self) -> bool:
         return self.tick >= self.total_ticks
-
-    def setpoint(self) -> RigidTransform:
-        i = min(self.n, self.tick // self.ticks_per_substep + 1) if self.n > 0 else 0
-        s = i / self.n if self.n > 0 else 1.0
-        p = (1 - s) * self.X_start.translation() + s * self.X_goal.translation()
-        q0 = self.X_start.rotation().ToQuaternion()
-        q1 = self.X_goal.rotation().ToQuaternion()
-        return RigidTransform(RotationMatrix(q0.slerp(s, q1)), p)
 
 
 # The plan lives in a discrete state vector (cheap to copy, unlike an abstract
@@ -92,20 +81,20 @@ def _plan_vector(X_start, X_goal, n, tick, count) -> np.ndarray:
 
 class TrajectorySubstepper(LeafSystem):
     """Input ``action`` (dx, dy, dz, droll, dpitch, dyaw; m and rad, expressed
-    in the action frame A, default the hole frame) and ``X_WP`` (measured pose
+    in the action frame A, default the hole frame) and ``X_WC`` (measured pose
     of the controlled frame). When the current plan is done, the next tick
     starts a new one with the clipped action, from the measured pose, or from
     the previous goal while the measured pose is within ``continue_threshold``
     (m) of it.
-    Outputs: ``X_WP_desired`` (the current sub-set-point), ``X_WP_goal`` (the
+    Outputs: ``X_WC_desired`` (the current sub-set-point), ``X_WC_goal`` (the
     plan's end), ``step_done`` (1 once the plan and its settle time are over),
     ``step_count``."""
 
     def __init__(self, *, R_WA=RotationMatrix(), substeps_per_mm: float = 10.0,
                  ticks_per_substep: int = 1, settle_ticks: int = 30,
                  min_substeps: int = 1, time_step: float = 0.001,
-                 X_WP_initial=RigidTransform(),
-                 max_translation=MAX_TRANSLATION, max_rotation=MAX_ROTATION,
+                 X_WC_initial=RigidTransform(),
+                 max_translation: float, max_rotation: float,
                  continue_threshold: float = 0.0):
         super().__init__()
         self._continue = float(continue_threshold)
@@ -118,18 +107,18 @@ class TrajectorySubstepper(LeafSystem):
         self._min_substeps = int(min_substeps)
         self._max_t, self._max_r = float(max_translation), float(max_rotation)
         self._action = self.DeclareVectorInputPort("action", 6)
-        self._X_WP = self.DeclareAbstractInputPort("X_WP", AbstractValue.Make(RigidTransform()))
-        # A finished, empty plan (tick = settle) holds X_WP_initial.
+        self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        # A finished, empty plan (tick = settle) holds X_WC_initial.
         self._plan = self.DeclareDiscreteState(
-            _plan_vector(X_WP_initial, X_WP_initial, 0, self._settle, 0))
+            _plan_vector(X_WC_initial, X_WC_initial, 0, self._settle, 0))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=time_step, offset_sec=0.0, update=self._Update)
         ticket = {self.discrete_state_ticket(self._plan)}
         self.DeclareAbstractOutputPort(
-            "X_WP_desired", lambda: AbstractValue.Make(RigidTransform()),
+            "X_WC_desired", lambda: AbstractValue.Make(RigidTransform()),
             self._CalcSetpoint, prerequisites_of_calc=ticket)
         self.DeclareAbstractOutputPort(
-            "X_WP_goal", lambda: AbstractValue.Make(RigidTransform()),
+            "X_WC_goal", lambda: AbstractValue.Make(RigidTransform()),
             lambda c, out: out.set_value(self.plan(c).X_goal), prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort(
             "step_done", 1, lambda c, out: out.SetFromVector([float(self.plan(c).done)]),
@@ -162,11 +151,11 @@ class TrajectorySubstepper(LeafSystem):
         """Ticks that a learning step with this action lasts, settle included."""
         return self.num_substeps(action) * self._tps + self._settle
 
-    def goal(self, X_WP: RigidTransform, action) -> RigidTransform:
+    def goal(self, X_WC: RigidTransform, action) -> RigidTransform:
         a = clip_action(action, self._max_t, self._max_r)
-        p = X_WP.translation() + self._R_WA @ a[:3]
+        p = X_WC.translation() + self._R_WA @ a[:3]
         R_A = RotationMatrix(RollPitchYaw(a[3:]))
-        R = self._R_WA @ R_A @ self._R_WA.inverse() @ X_WP.rotation()
+        R = self._R_WA @ R_A @ self._R_WA.inverse() @ X_WC.rotation()
         return RigidTransform(R, p)
 
     def _Update(self, context, discrete_state):
@@ -174,7 +163,7 @@ class TrajectorySubstepper(LeafSystem):
         n, tick, count = int(x[14]), int(x[15]), int(x[16])
         if tick >= n * self._tps + self._settle:              # done: start the next
             action = self._action.Eval(context)
-            X = RigidTransform(self._X_WP.Eval(context))   # copy: Eval aliases the cache
+            X = RigidTransform(self._X_WC.Eval(context))   # copy: Eval aliases the cache
             # Continue from the last goal while tracking it closely (no lag is
             # lost); restart from the measured pose once blocked (no windup).
             if count > 0 and np.linalg.norm(x[7:10] - X.translation()) < self._continue:
@@ -185,6 +174,6 @@ class TrajectorySubstepper(LeafSystem):
             new[15] = tick + 1
         discrete_state.set_value(self._plan, new)
 
-    def Hold(self, context, X_WP: RigidTransform):
-        """Reset: hold X_WP with a finished plan (step_count 0)."""
-        context.SetDiscreteState(self._plan, _plan_vector(X_WP, X_WP, 0, self._settle, 0))
+    def Hold(self, context, X_WC: RigidTransform):
+        """Reset: hold X_WC with a finished plan (step_count 0)."""
+        context.SetDiscreteState(self._plan, _plan_vector(X_WC, X_WC, 0, self._settle, 0))

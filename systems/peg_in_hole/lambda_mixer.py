@@ -6,15 +6,16 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.peg_in_hole.nominal_region_policy import REGION_III
-from systems.control.trajectory_substepper import MAX_ROTATION, MAX_TRANSLATION, clip_action
+from systems.control.trajectory_substepper import clip_action
 
 MODES = ("constant", "region", "decayed")
 
 
 class LambdaMixer(LeafSystem):
     """Inputs: ``a_n`` (6; m, rad), ``a_l`` (6, normalised to [-1, 1] and scaled
-    here to 10 mm and pi/50 rad), ``region`` (1), ``p_HP`` (3, m).
-    Outputs: ``a_t`` (6; m, rad, clipped to 10 mm and pi/50 rad), ``lambda``.
+    here to ``max_translation`` m and ``max_rotation`` rad: the sub-stepper's
+    limits, SubstepperConfig), ``region`` (1), ``p_HP`` (3, m).
+    Outputs: ``a_t`` (6; m, rad, clipped to the same limits), ``lambda``.
 
     Modes: ``constant`` (lambda everywhere), ``region`` (lambda_outside in
     regions I and II, lambda in III; thesis: 0.99 outside), ``decayed`` (in III,
@@ -22,8 +23,8 @@ class LambdaMixer(LeafSystem):
     ``inserted_below`` (m, height in H), lambda is 1 in every mode once the peg
     is below it, down in the hole: the nominal descent alone drives there."""
 
-    def __init__(self, mode: str = "region", lam: float = 0.5, *,
-                 lambda_outside: float = 0.99, decay_scale: float = 0.13,
+    def __init__(self, mode: str = "region", lam: float = 0.5, *, max_translation: float,
+                 max_rotation: float, lambda_outside: float = 0.99, decay_scale: float = 0.13,
                  lambda_min: float = 0.01, inserted_below: float | None = None):
         super().__init__()
         if mode not in MODES:
@@ -37,7 +38,10 @@ class LambdaMixer(LeafSystem):
         self._mode, self._lam = mode, float(lam)
         self._outside, self._scale, self._min = lambda_outside, decay_scale, lambda_min
         self._inserted = -np.inf if inserted_below is None else float(inserted_below)
-        self._scale_l = np.array([MAX_TRANSLATION] * 3 + [MAX_ROTATION] * 3)
+        if not (max_translation > 0 and max_rotation > 0):
+            raise ValueError("max_translation (m) and max_rotation (rad) must be positive")
+        self._max_t, self._max_r = float(max_translation), float(max_rotation)
+        self._scale_l = np.array([self._max_t] * 3 + [self._max_r] * 3)
         self._a_n = self.DeclareVectorInputPort("a_n", 6)
         self._a_l = self.DeclareVectorInputPort("a_l", 6)
         self._region = self.DeclareVectorInputPort("region", 1)
@@ -59,7 +63,7 @@ class LambdaMixer(LeafSystem):
     def mix(self, a_n, a_l, region, p_HP) -> np.ndarray:
         lam = self.lam(region, p_HP)
         a_l = np.clip(np.asarray(a_l, float), -1.0, 1.0) * self._scale_l
-        return clip_action(lam * np.asarray(a_n, float) + (1.0 - lam) * a_l)
+        return clip_action(lam * np.asarray(a_n, float) + (1.0 - lam) * a_l, self._max_t, self._max_r)
 
     def _inputs(self, context):
         return (self._a_n.Eval(context), self._a_l.Eval(context),

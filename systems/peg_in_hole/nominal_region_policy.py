@@ -25,12 +25,14 @@ REGION_I, REGION_II, REGION_III = 1, 2, 3
 class NominalRegionPolicy(LeafSystem):
     """Input ``p_HP`` (peg bottom in the estimated hole frame, m).
     Outputs ``a_n`` (dx, dy, dz, droll, dpitch, dyaw in H; m, rad) and
-    ``region`` (1, 2 or 3)."""
+    ``region`` (1, 2 or 3). The defaults are the shipped ones
+    (diagrams.peg_in_hole.NominalConfig; a test keeps them equal); the
+    geometry (hole depth, peg radius, block half width) is the scene's."""
 
-    def __init__(self, *, hole_depth: float, plane_height: float = 0.02,
-                 align_radius: float = 0.002, search_radius: float = 0.015,
-                 step: float = 0.010, descend_step: float = 0.016,
-                 touch_step: float | None = None, touch_band=(0.003, 0.002),
+    def __init__(self, *, hole_depth: float, plane_height: float = 0.01,
+                 align_radius: float = 0.003, search_radius: float = 0.02,
+                 step: float = 0.010, descend_step: float = 0.020,
+                 touch_step: float | None = 0.003, touch_band=(0.003, 0.002),
                  block_half_width: float | None = None, peg_radius: float = 0.025):
         super().__init__()
         touch_step = descend_step if touch_step is None else touch_step

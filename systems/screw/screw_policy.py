@@ -41,7 +41,7 @@ yaw + 30 degrees + k x 60 degrees (the hex's symmetry with the hand's own
 q7_now - (yaw - yaw_now) along the rotation the policy will command, and the
 candidate chosen is the lowest q7 at or above q7_min + ``q7_margin``: tightening
 (q7 rising) then has the whole range less at most 60 degrees in front of it.
-The prediction is conservative: in closed loop (tools/screw_policy_demo.py)
+The prediction is conservative: in closed loop (the screw task's diagram)
 the impedance controller let the other joints take about 15 % of a chunk's
 yaw, so joint 7 moved less than predicted; the measured ``q7`` also stops a
 turn at the budget.
@@ -99,7 +99,9 @@ hand, its axes the hand's):
           ``counts``        3: turns done (wrist count), regrasps, slips.
 """
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -148,21 +150,55 @@ def tilt_correction(X_WC: RigidTransform) -> np.ndarray:
     return w[:2]
 
 
+@dataclass
+class ScrewTuning:
+    """The screw policy's tuning, one typed config (diagrams.screw.ScrewConfig.policy,
+    settable from the scenario YAML): grasp depth below the nut top, approach
+    height above it, open width (m), the open squeeze (N), the largest turn a
+    grasp (rad), the seat window (turns), joint 7's margin from its limits
+    (rad), position (m) and yaw (rad) tolerances, close and open times (s),
+    the slip width (m: the fingers closed past the flats by it), stall time (s)
+    and angle (rad), close timeout, release time and retreat timeout (s), and
+    the straddle width (m)."""
+    grasp_depth: float = 0.00725
+    approach_height: float = 0.03
+    open_width: float = 0.05
+    open_force: float = 20.0
+    turn_chunk: float = 4.1887902047863905          # 240 degrees
+    seat_window: float = 1.0
+    q7_margin: float = 0.1
+    position_tolerance: float = 0.002
+    yaw_tolerance: float = 0.03490658503988659      # 2 degrees
+    close_time: float = 0.3
+    open_time: float = 0.2
+    slip_width: float = 0.002
+    stall_time: float = 1.0
+    stall_angle: float = 0.03490658503988659        # 2 degrees
+    close_timeout: float = 3.0
+    release_time: float = 0.4
+    retreat_timeout: float = 3.0
+    straddle_width: float = 0.028
+
+
 class ScrewPolicy(LeafSystem):
-    """See the module docstring for phases and ports."""
+    """See the module docstring for phases and ports. The geometry (across
+    flats, pitch), the squeeze, the target, the seat, joint 7's limits (the
+    plant's) and the period come from the task; the tuning from ``tuning``
+    (ScrewTuning; keyword overrides of its fields also accepted)."""
 
     def __init__(self, *, across_flats: float = 0.030, pitch: float = 0.0025,
-                 grasp_depth: float = 0.00725, approach_height: float = 0.03,
-                 open_width: float = 0.05, grasp_force: float = 40.0,
-                 open_force: float = 20.0, turn_chunk: float = math.radians(240),
-                 target_turns: float | None = None, seat_top_z: float | None = None,
-                 seat_window: float = 1.0, q7_limits=Q7_LIMITS, q7_margin: float = 0.1,
-                 position_tolerance: float = 0.002, yaw_tolerance: float = math.radians(2),
-                 close_time: float = 0.3, open_time: float = 0.2, slip_width: float = 0.002,
-                 stall_time: float = 1.0, stall_angle: float = math.radians(2),
-                 close_timeout: float = 3.0, release_time: float = 0.4,
-                 retreat_timeout: float = 3.0, straddle_width: float = 0.028,
-                 period: float = 0.001):
+                 grasp_force: float = 40.0, target_turns: float | None = None,
+                 seat_top_z: float | None = None, q7_limits=Q7_LIMITS, period: float = 0.001,
+                 tuning: "ScrewTuning | None" = None, **tuning_overrides):
+        t = dataclasses.replace(tuning or ScrewTuning(), **tuning_overrides)
+        grasp_depth, approach_height, open_width = t.grasp_depth, t.approach_height, t.open_width
+        open_force, turn_chunk, seat_window = t.open_force, t.turn_chunk, t.seat_window
+        q7_margin, position_tolerance, yaw_tolerance = (t.q7_margin, t.position_tolerance,
+                                                        t.yaw_tolerance)
+        close_time, open_time, slip_width = t.close_time, t.open_time, t.slip_width
+        stall_time, stall_angle, close_timeout = t.stall_time, t.stall_angle, t.close_timeout
+        release_time, retreat_timeout = t.release_time, t.retreat_timeout
+        straddle_width = t.straddle_width
         super().__init__()
         for name, value in dict(across_flats=across_flats, pitch=pitch, grasp_depth=grasp_depth,
                                 approach_height=approach_height, grasp_force=grasp_force,

@@ -12,8 +12,10 @@ from apps.common import run_main
 from classification.calibration import (
     CalibratedClassifier, choose_min_confidence, decision_scores, default_calibrated_model, fit_temperature,
     proba_is_calibrated, reliability, softmax)
-from classification.classifiers import MiniRocketClassifier, SVMClassifier, TSFClassifier
-from classification.demonstration import to_sktime_panel
+from classification.minirocket import MiniRocketClassifier
+from classification.svm import SVMClassifier
+from classification.tsf import TSFClassifier
+from classification.conversions import to_sktime_panel
 
 
 def test_temperature_by_hand():

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from classification.demonstration import CHANNELS, Demonstration, validate
+from classification.schema import CHANNELS, Demonstration
+from classification.validation import validate
 from classification.synthesize import SynthesisConfig, synthesize_demonstration, synthesize_with_truth
 from classification.task_parameters import (
     Calibration, ExtractionConfig, ObjectPose, PegInHoleParameters, PickAndPlaceParameters, ScrewParameters,

@@ -8,6 +8,9 @@ from systems.peg_in_hole.nominal_region_policy import (REGION_I, REGION_II, REGI
                                            NominalRegionPolicy)
 from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
 
+# The thesis's sub-stepper limits (SubstepperConfig's defaults): 10 mm, pi/50 rad a step.
+LIMITS = dict(max_translation=0.010, max_rotation=np.pi / 50)
+
 
 def policy():
     return NominalRegionPolicy(hole_depth=0.13, plane_height=0.01, align_radius=0.002,
@@ -53,14 +56,14 @@ def _mix(mixer, a_n, a_l, region, p):
 def test_mixer_constant_mode_arithmetic():
     a_n = np.array([0.004, 0, -0.002, 0, 0, 0.01])
     a_l = np.array([0.5, -0.5, 0, 0, 0, -1.0])
-    a, lam = _mix(LambdaMixer("constant", 0.25), a_n, a_l, REGION_II, [0, 0, 0.1])
+    a, lam = _mix(LambdaMixer("constant", 0.25, **LIMITS), a_n, a_l, REGION_II, [0, 0, 0.1])
     expected = 0.25 * a_n + 0.75 * a_l * np.array([0.01] * 3 + [np.pi / 50] * 3)
     np.testing.assert_allclose(a, expected)
     assert lam == 0.25
 
 
 def test_mixer_region_mode():
-    m = LambdaMixer("region", 0.6, lambda_outside=0.99)
+    m = LambdaMixer("region", 0.6, lambda_outside=0.99, **LIMITS)
     _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_I, [0, 0, 0.2])
     assert lam == 0.99
     _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.2])
@@ -68,7 +71,7 @@ def test_mixer_region_mode():
 
 
 def test_mixer_gives_the_nominal_alone_down_in_the_hole():
-    m = LambdaMixer("region", 0.5, inserted_below=0.12)
+    m = LambdaMixer("region", 0.5, inserted_below=0.12, **LIMITS)
     a_l = [0.5, 0, 1, 0, 0, 0]
     a, lam = _mix(m, [0, 0, -0.02, 0, 0, 0], a_l, REGION_III, [0, 0, 0.1199])
     assert lam == 1.0
@@ -79,12 +82,12 @@ def test_mixer_gives_the_nominal_alone_down_in_the_hole():
 
 
 def test_mixer_decayed_mode_and_clipping():
-    m = LambdaMixer("decayed", decay_scale=0.13)
+    m = LambdaMixer("decayed", decay_scale=0.13, **LIMITS)
     _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.065])
     assert lam == pytest.approx(0.5)
     _, lam = _mix(m, np.zeros(6), np.zeros(6), REGION_III, [0, 0, 0.5])
     assert lam == 1.0
-    a, _ = _mix(LambdaMixer("constant", 0.0), np.zeros(6), [1, 1, 1, 1, 1, 1], REGION_III, [0, 0, 0])
+    a, _ = _mix(LambdaMixer("constant", 0.0, **LIMITS), np.zeros(6), [1, 1, 1, 1, 1, 1], REGION_III, [0, 0, 0])
     assert np.linalg.norm(a[:3]) == pytest.approx(0.01)
     assert np.linalg.norm(a[3:]) == pytest.approx(np.pi / 50)
 
@@ -92,7 +95,7 @@ def test_mixer_decayed_mode_and_clipping():
 @pytest.mark.parametrize("kw", [dict(mode="random"), dict(mode="constant", lam=1.5)])
 def test_mixer_rejects_bad_config(kw):
     with pytest.raises(ValueError, match="mode|lam"):
-        LambdaMixer(**kw)
+        LambdaMixer(**LIMITS, **kw)
 
 
 def test_observation_reward_success_on_hand_built_poses():
@@ -157,3 +160,17 @@ def test_seeded_episode_is_deterministic():
         runs.append(np.array(obs))
     np.testing.assert_array_equal(runs[0], runs[1])
     assert np.linalg.norm(runs[0][-1][7:] - runs[0][0][7:]) > 0.02     # it moved
+
+
+def test_the_nominal_policy_defaults_are_the_shipped_config():
+    """A NominalRegionPolicy built with its own defaults is the one that ships
+    (diagrams.peg_in_hole.NominalConfig), so its tests test what runs."""
+    import dataclasses
+    import inspect
+    from diagrams.peg_in_hole import NominalConfig
+    defaults = {k: p.default for k, p in inspect.signature(NominalRegionPolicy).parameters.items()}
+    for f in dataclasses.fields(NominalConfig):
+        if f.name == "diagonal_approach":       # the block's half width, from the scene
+            continue
+        shipped = getattr(NominalConfig(), f.name)
+        assert (list(defaults[f.name]) if f.name == "touch_band" else defaults[f.name]) == shipped, f.name
