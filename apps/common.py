@@ -534,3 +534,177 @@ def save_replay(visualizer, meshcat, path) -> None:
         _RUN["deferred"].append(e if e.filename else OSError(e.errno, e.strerror, str(path)))
         return
     print(f"replay written to {path}")
+
+
+def add_workers_argument(p):
+    """--workers N: episodes in parallel on a local Ray instance (apps.run_task, apps.insert)."""
+    p.add_argument("--workers", type=int_in(1, 1024), default=1,
+                   help="episodes in parallel on a local Ray instance of N CPUs (needs the [ray] "
+                        "extra; default 1: serial, in this process); the same records, in seed order")
+
+
+def check_workers(args) -> None:
+    """--workers N > 1 needs Ray (the optional extra) and no Meshcat; checked before any work."""
+    if args.workers > 1:
+        if getattr(args, "meshcat", False) or getattr(args, "record", None):
+            raise UsageError("--workers > 1 runs episodes in other processes: no --meshcat or --record")
+        from training.parallel import require_ray
+        require_ray("--workers")
+
+
+# ---------------------------------------------------------------------------------------
+# a recording's flags (apps.extract, and apps.reproduce's --video)
+
+
+def add_video_arguments(p, *, video_positional: bool, calibration_flag: str = "--camera-calibration"):
+    """The recording's flags, shared with apps.reproduce (``--video`` there)."""
+    from classification.schema import DEFAULT_MAX_GAP
+    from frontend.video.calibration import EXAMPLE_CALIBRATION
+    if video_positional:
+        p.add_argument("video", metavar="VIDEO", nargs="?",
+                       help="the colour video (any file OpenCV reads); or --camera")
+    else:
+        p.add_argument("--video", metavar="VIDEO", help="a colour video of the demonstration instead of DEMO "
+                       "(with --object-track; needs the [video] extra)")
+    p.add_argument("--object-track", metavar="MOCAP.csv",
+                   help="the object's motion-capture track (t, obj_x..obj_qz; s, m, table frame)")
+    p.add_argument(calibration_flag, dest="camera_calibration", metavar="FILE.yaml",
+                   help="the camera's calibration: intrinsics, pose in the table frame, clock offset "
+                        f"(default: {EXAMPLE_CALIBRATION.relative_to(EXAMPLE_CALIBRATION.parents[2])})")
+    p.add_argument("--timestamps", metavar="FILE",
+                   help="one timestamp per frame (s, one per line) instead of the container's")
+    p.add_argument("--depth", metavar="FOLDER",
+                   help="depth images aligned to the colour frames (16-bit PNG/TIFF, one per frame)")
+    p.add_argument("--max-gap", type=nonnegative_int, default=DEFAULT_MAX_GAP, metavar="FRAMES",
+                   help=f"longest run of frames without a hand that is filled (default {DEFAULT_MAX_GAP})")
+
+
+def check_video_inputs(args, video, calibration_flag: str = "--camera-calibration", video_flag: str = "VIDEO"):
+    """Everything about the recording that can be refused before any frame is processed:
+    the calibration, the track, the sidecar and depth paths, the extra, the video itself.
+    Returns ``(inputs, track, calibration)``; UsageError naming the flag or file."""
+    from pathlib import Path
+
+    from classification.schema import DemonstrationError
+    from frontend.video import MissingExtra, require_extra
+    from frontend.video.align import read_object_track
+    from frontend.video.calibration import EXAMPLE_CALIBRATION, load_video_calibration
+    if not args.object_track:
+        raise UsageError(f"--object-track: the object's motion-capture track is needed with {video_flag}")
+    camera = getattr(args, "camera", None)
+    if camera is None:
+        input_file(video, video_flag, kind="video")
+    elif args.timestamps or args.depth is not None:
+        raise UsageError(f"--camera: a live camera is read without {'--timestamps' if args.timestamps else '--depth'} "
+                         "(record to files for those)")
+    path = args.camera_calibration or EXAMPLE_CALIBRATION
+    input_file(path, calibration_flag, suffixes=(".yaml", ".yml"))
+    try:
+        calibration = load_video_calibration(path)
+    except ValueError as e:
+        raise UsageError(f"{calibration_flag} {e}" if str(path) in str(e) else f"{calibration_flag} {path}: {e}") from None
+    input_file(args.object_track, "--object-track", suffixes=(".csv",), kind="track")
+    try:
+        track = read_object_track(args.object_track)
+    except DemonstrationError as e:
+        raise UsageError(f"--object-track {e}") from None
+    if args.timestamps:
+        input_file(args.timestamps, "--timestamps", kind="track")
+    if args.depth is not None:
+        d = Path(args.depth)
+        if not d.is_dir():
+            raise UsageError(f"--depth {args.depth}: {'no such folder' if not d.exists() else 'not a folder'}")
+    try:
+        require_extra()
+    except MissingExtra as e:
+        raise UsageError(str(e)) from None
+    from frontend.video.extract import open_inputs, open_stream
+    try:
+        if camera is not None:
+            inputs = open_stream(int(camera) if camera.isdigit() else camera, calibration,
+                                 max_frames=getattr(args, "frames", None))
+        else:
+            inputs = open_inputs(video, calibration, timestamps=args.timestamps, depth=args.depth,
+                                 max_frames=getattr(args, "frames", None))
+    except ValueError as e:   # the message names the video, the timestamps or the depth image
+        raise UsageError(str(e)) from None
+    return inputs, track, calibration
+
+
+def run_extraction(inputs, track, calibration, max_gap, quiet=False, estimate_offset=False, offset_options=None):
+    """The extraction with a progress bar over the frames (stderr) unless ``quiet``."""
+    from frontend.video.extract import extract
+    progress = None
+    if not quiet:
+        from tqdm import tqdm
+        progress = lambda **kw: tqdm(desc="frames", unit="frame", **{"file": sys.stderr, **kw})  # noqa: E731
+    try:
+        return extract(inputs, track, calibration, max_gap=max_gap, progress=progress,
+                       estimate_offset=estimate_offset, offset_options=offset_options)
+    finally:
+        inputs.release()
+
+
+def describe(extraction, video) -> str:
+    s = extraction.summary()
+    text = (f"{video}: {s['frames']} frames, hand found in {s['frames_with_hand']} "
+            f"({100 * s['detection_share']:.1f} %), {s['frame_ms_mean']:.1f} ms per frame; "
+            f"{s['frames_in_demonstration']} frames ({s['duration_s']:.2f} s) in the demonstration")
+    e = s.get("clock_offset_estimate")
+    if e:
+        text += (f"\nclock offset estimated: {e['offset_s']:.4f} s (t_track = t_video + offset; wrist and object "
+                 f"velocities correlate with r = {e['correlation']:.2f}, margin {e['margin']:.2f} over the next "
+                 f"peak, {e['overlap_s']:.1f} s overlap)")
+    return text
+
+
+# ---------------------------------------------------------------------------------------
+# the hardware station's flags (apps.run_task, apps.reproduce, apps.lab_check)
+
+#: Exit status when the safety gate stopped the commands (stale status, a
+#: refused message, a limit or the workspace box).
+EXIT_SAFETY_STOP = 4
+
+
+def add_hardware_arguments(p, tasks: bool = True) -> None:
+    if tasks:
+        p.add_argument("--hardware", action="store_true",
+                       help="run on the hardware station over Drake's Panda LCM protocol "
+                            "(with the default --lcm-url memq:// against the simulated driver "
+                            "in this process)")
+    p.add_argument("--lcm-url", metavar="URL", default=None,
+                   help="LCM URL of the driver (default: the scenario's, memq://: this "
+                        "process only; the lab: e.g. udpm://239.255.76.67:7667?ttl=0)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="read the status and print what would be commanded; publish nothing")
+
+
+def hardware_scenario(scenario, args, allow_network: bool = False):
+    """The scenario with ``hardware`` set from the flags: memq:// gives the
+    rehearsal in this process; another URL a driver elsewhere (only where
+    ``allow_network``). UsageError before any work on a bad combination."""
+    if getattr(args, "dry_run", False) and not getattr(args, "hardware", True):
+        raise UsageError("--dry-run: only with --hardware")
+    if args.lcm_url is not None and not getattr(args, "hardware", True):
+        raise UsageError("--lcm-url: only with --hardware")
+    hw = scenario.hardware
+    url = args.lcm_url if args.lcm_url is not None else hw.lcm_url
+    if not (url.startswith("memq://") or url.startswith("udpm://") or url.startswith("tcpq://")):
+        raise UsageError(f"--lcm-url {url}: not an LCM URL (memq://, udpm://HOST:PORT?ttl=N)")
+    if url == "memq://":
+        station = "rehearsal"
+    elif allow_network:
+        station, hw = "lcm", dataclasses.replace(hw, clock="wall")
+    else:
+        raise UsageError(f"--lcm-url {url}: a task reads the simulation's truth (object poses, "
+                         "contact) to reset and to judge success, which a driver in another "
+                         "process does not send; rehearse a task with memq:// and take the "
+                         "lab steps with apps.lab_check (README: From simulation to the lab)")
+    hw = dataclasses.replace(hw, station=station, lcm_url=url, dry_run=bool(args.dry_run))
+    return dataclasses.replace(scenario, hardware=hw).validate()
+
+
+def report_safety_stop(stop) -> int:
+    """The one-line error and the exit status of a safety stop."""
+    print(f"error: {stop}", file=sys.stderr)
+    return EXIT_SAFETY_STOP

@@ -19,10 +19,9 @@ import dataclasses
 import json
 import sys
 
-from apps.common import (ArgumentParser, UsageError, checked, input_file, length_m,
-                         positive_float, run_main)
-from apps.hardware_common import (add_hardware_arguments, describe_connection,
-                                  hardware_scenario, report_safety_stop)
+from apps.common import (ArgumentParser, UsageError, add_hardware_arguments, checked,
+                         hardware_scenario, input_file, length_m, positive_float,
+                         report_safety_stop, run_main)
 
 
 def build_parser():
@@ -60,6 +59,7 @@ def main_impl(argv=None):
         input_file(args.scenario, "--scenario", suffixes=(".yaml", ".yml"))
     config = checked("--scenario", load_task_config, args.task, args.scenario)
     scenario = hardware_scenario(config.scenario, args, allow_network=True)
+    from diagrams.hardware_station import describe_connection
     print(describe_connection(scenario))
     try:
         result = RunLabCheck(scenario, args.step, duration=args.duration,

@@ -1,12 +1,14 @@
 """Seeded episodes of any registered task: one runner for every task.
 
 A learning step is one sub-stepper plan: the policies (and a residual, if the
-task's diagram takes one on its ``a_l`` input) act once per step."""
+task's diagram takes one on its ``a_l`` input) act once per step. What a step
+reports besides success is what the task declares (``TaskSpec.info``); the
+runner never looks for a port by name."""
 
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from diagrams.tasks import TASKS
 
@@ -23,8 +25,9 @@ class TaskEpisode:
         self.config = (config if config is not None else self.spec.config_type()).validate()
         self.task = self.spec.make(self.config, meshcat, **builder_options)
         self.diagram = self.task.diagram
-        self.takes_residual = self.diagram.HasInputPort("a_l")
+        self.takes_residual = self.task.takes_residual
         self.simulator = Simulator(self.diagram)
+        ApplySimulatorConfig(self.config.scenario.simulator_config, self.simulator)
         if getattr(self.task.stack.station, "gate", None) is not None:   # the hardware station
             from diagrams.hardware_station import GuardSimulator       # SafetyStop on a fault
             GuardSimulator(self.simulator, self.task.stack.station.gate)
@@ -34,8 +37,23 @@ class TaskEpisode:
         self._dt = self.config.scenario.plant_config.time_step
         self._outputs = {self.diagram.get_output_port(i).get_name()
                          for i in range(self.diagram.num_output_ports())}
+        declared = {p.port for p in self.spec.info} | (
+            {self.spec.observation_port} if self.spec.observation_port else set())
+        missing = sorted(declared - self._outputs)
+        if missing:
+            raise ValueError(f"the {task} diagram does not export its declared info ports {missing}")
         self.steps = 0
         self.drawn = {}
+
+    def default_policy(self):
+        """The task's default policy (TaskSpec.default_policy) where the diagram
+        takes a residual, else None; ValueError if the task declares none."""
+        if not self.takes_residual:
+            return None
+        if self.spec.default_policy is None:
+            raise ValueError(f"the {self.spec.name} diagram takes a residual a_l and the task "
+                             "declares no default policy: give one")
+        return self.spec.default_policy()
 
     def port(self, name):
         """The value of one of the task diagram's output ports now."""
@@ -45,8 +63,8 @@ class TaskEpisode:
         return name in self._outputs
 
     def observation(self) -> np.ndarray:
-        return np.array(self.port("observations")) if self.has_output("observations") \
-            else np.zeros(0)
+        port = self.spec.observation_port
+        return np.array(self.port(port)) if port else np.zeros(0)
 
     def reset(self, seed: int, **reset_options) -> np.ndarray:
         """Reset to the task's seeded initial state; ``reset_options`` go to
@@ -58,14 +76,16 @@ class TaskEpisode:
         self.steps = 0
         return self.observation()
 
+    def _info(self, proposed: bool) -> dict:
+        """The declared info ports read now: those the policies propose for the
+        step about to start (``proposed``), or those of the step just run."""
+        return {p.name: p.read(self.port(p.port)) for p in self.spec.info
+                if p.proposed == proposed}
+
     def _proposed(self, a_l):
         """What the task's policies propose for the step about to start."""
-        out = {}
-        for name, key in (("a_n", "a_n"), ("lambda", "lam_step"), ("phase", "phase_step")):
-            if self.has_output(name):
-                v = np.array(self.port(name))
-                out[key] = float(v[0]) if v.size == 1 else v
-        if self.takes_residual or a_l is not None or self.has_output("a_l"):
+        out = self._info(proposed=True)
+        if self.takes_residual or a_l is not None or self.task.computes_residual:
             out["a_l"] = np.array(self.port("a_l")) if a_l is None else a_l
         return out
 
@@ -99,15 +119,7 @@ class TaskEpisode:
         self.steps += 1
         success = bool(self.port("success")[0])
         done = bool(self.port("done")[0])
-        info = dict(success=success, **proposed)
-        for name in ("slipped", "dropped"):
-            if self.has_output(name):
-                info[name] = bool(self.port(name)[0])
-        for name in ("region", "phase"):
-            if self.has_output(name):
-                info[name] = int(self.port(name)[0])
-        if self.has_output("lambda"):
-            info["lam"] = float(self.port("lambda")[0])
+        info = dict(success=success, **proposed, **self._info(proposed=False))
         truncated = (not done) and self.steps >= self.config.horizon
         return self.observation(), float(self.port("reward")[0]), done, truncated, info
 
@@ -125,7 +137,11 @@ class TaskEpisode:
 def run_episode(episode: TaskEpisode, policy=None, seed: int = 0, on_step=None,
                 **reset_options) -> dict:
     """Run one seeded episode; ``policy`` (reset(seed), __call__(obs) -> a_l)
-    drives a diagram that takes a residual, else None. Returns its record."""
+    drives a diagram that takes a residual (None: the task's default policy).
+    Returns its record: the fields every task has, then the task's
+    ``TaskSpec.record`` and what its reset drew."""
+    if policy is None:
+        policy = episode.default_policy()
     t0 = time.perf_counter()
     obs = episode.reset(seed, **reset_options)
     if policy is not None:

@@ -267,3 +267,16 @@ def AdvanceGuarded(simulator, gate: PandaCommandGate, t_end: float) -> None:
     """AdvanceTo(t_end) with the gate's guard: raises SafetyStop on a fault."""
     GuardSimulator(simulator, gate)
     simulator.AdvanceTo(t_end)
+
+
+def describe_connection(scenario) -> str:
+    """One line: what the run connects to."""
+    hw = scenario.hardware
+    where = ("the simulated driver in this process" if hw.station == "rehearsal"
+             else "a driver (drake-franka-driver or apps.sim_driver)")
+    line = (f"hardware: {where} over {hw.lcm_url}: {hw.control_mode} commands on "
+            f"{hw.arm_command_channel}, status on {hw.arm_status_channel}")
+    if type(scenario.grasp).__name__ == "FingerGrasp":
+        line += f", hand on {hw.hand_command_channel} / {hw.hand_status_channel}"
+    line += f"; stop when the status is older than {hw.status_timeout * 1e3:.0f} ms"
+    return line + ("; dry run: nothing is published" if hw.dry_run else "")

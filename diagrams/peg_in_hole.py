@@ -14,8 +14,8 @@ from diagrams.kinematics import SolvePoseIK
 from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
-from diagrams.task_diagram import (FinishTaskDiagram, TaskDiagram, check_scenario,
-                                   draw_estimate_error, require)
+from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+                                   check_scenario, draw_estimate_error, require)
 from models import limits
 from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
 from systems.control.body_frame_pose import BodyFramePose
@@ -137,6 +137,23 @@ class PegInHoleConfig:
 
 
 @dataclass
+class PegInHoleEstimate:
+    """What the policies are told of the hole at reset: the estimated hole
+    frame's error from the true one (dx, dy, dz m in W, dyaw rad about z)."""
+    dx: float = 0.0
+    dy: float = 0.0
+    dz: float = 0.0
+    dyaw: float = 0.0
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.dx, self.dy, self.dz, self.dyaw], float)
+
+    @classmethod
+    def from_vector(cls, v) -> "PegInHoleEstimate":
+        return cls(*(float(x) for x in v))
+
+
+@dataclass
 class PegInHoleDiagram(TaskDiagram):
     """Handles of the peg-in-hole task's systems."""
     observer: PegHoleObserver = None
@@ -186,13 +203,15 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
         touch_band=tuple(n.touch_band), peg_radius=0.5 * scene.peg_diameter,
         block_half_width=(0.5 * scene.block_width if n.diagonal_approach else None)))
     m = config.mixer
+    sub = config.scenario.substepper
     mixer = builder.AddNamedSystem("mixer", LambdaMixer(
-        m.mode, m.lam, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
+        m.mode, m.lam, max_translation=sub.max_translation,
+        max_rotation=sub.max_rotation, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
         inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0 else None)))
     builder.Connect(station.GetOutputPort("body_poses"), true_pose.GetInputPort("body_poses"))
     builder.Connect(true_pose.GetOutputPort("X_WF"), observer.GetInputPort("X_WP_true"))
     builder.Connect(controller.GetOutputPort("X_WC"), observer.GetInputPort("X_WP"))
-    builder.Connect(substepper.GetOutputPort("X_WP_goal"), observer.GetInputPort("X_WP_goal"))
+    builder.Connect(substepper.GetOutputPort("X_WC_goal"), observer.GetInputPort("X_WP_goal"))
     builder.Connect(observer.GetOutputPort("p_HP_estimated"), nominal.GetInputPort("p_HP"))
     builder.Connect(observer.GetOutputPort("p_HP_estimated"), mixer.GetInputPort("p_HP"))
     builder.Connect(nominal.GetOutputPort("a_n"), mixer.GetInputPort("a_n"))
@@ -237,7 +256,10 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
                                             "peg_in_hole")
     return PegInHoleDiagram(diagram=diagram, stack=stack, visualizer=visualizer,
                             observer=observer, nominal=nominal, mixer=mixer, residual=residual,
-                            search=search)
+                            search=search, estimate_system=observer,
+                            estimate_parameter=observer.estimate_parameter,
+                            takes_residual=residual is None and search is None,
+                            computes_residual=residual is not None or search is not None)
 
 
 def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:
@@ -246,22 +268,23 @@ def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:
 
 
 def ResetPegInHole(task: PegInHoleDiagram, config: PegInHoleConfig, context, rng,
-                   hole_error=None) -> dict:
+                   estimate: PegInHoleEstimate = None, hole_error=None) -> dict:
     """Seeded reset: the peg upright in the hand at a random start near the
     block (hand yaw of the home posture), the hole estimate error drawn (or
-    ``hole_error`` = (dx, dy, dyaw) given, e.g. from a demonstration).
-    Returns what was drawn."""
+    ``estimate`` given, e.g. from a demonstration; ``hole_error`` = (dx, dy,
+    dyaw) is its deprecated form). Returns what was drawn."""
     p_WP0 = initial_peg_position(config, rng)
     dx, dy, dyaw = draw_estimate_error(config.hole_xy_error, config.hole_yaw_error, rng)
     if hole_error is not None:
-        dx, dy, dyaw = hole_error
+        estimate = PegInHoleEstimate(dx=hole_error[0], dy=hole_error[1], dyaw=hole_error[2])
+    if estimate is not None:
+        dx, dy, dyaw = estimate.dx, estimate.dy, estimate.dyaw
     cplant = task.stack.controller.controller_plant()
     R_home = cplant.GetFrameByName(TOOL_FRAME).CalcPoseInWorld(
         cplant.CreateDefaultContext()).rotation()
     q = SolvePoseIK(cplant, TOOL_FRAME, RigidTransform(R_home, p_WP0), config.scenario.robot.q0)
     ResetCompliant(task.stack, context, q)
-    task.observer.SetHoleEstimateError(
-        task.observer.GetMyMutableContextFromRoot(context), dx, dy, 0.0, dyaw)
+    SetEstimate(task, context, PegInHoleEstimate(dx, dy, 0.0, dyaw))
     return dict(hole_error=[float(dx), float(dy), float(dyaw)])
 
 
@@ -281,7 +304,7 @@ def FromDemonstration(config: PegInHoleConfig, estimate, truth=None):
     scene = dataclasses.replace(config.scene, block_xy=[float(v) for v in truth.hole.position[:2]])
     config = dataclasses.replace(config, scenario=dataclasses.replace(config.scenario, scene=scene))
     dx, dy = estimate.hole.position[:2] - truth.hole.position[:2]
-    return config.validate(), dict(hole_error=(float(dx), float(dy), 0.0))
+    return config.validate(), dict(estimate=PegInHoleEstimate(float(dx), float(dy)))
 
 
 SHIPPED_RESIDUAL = Path(__file__).resolve().parents[1] / "models" / "policies" / "residual.pt"
@@ -291,3 +314,69 @@ def ShippedResidual() -> dict:
     """Builder options that run the shipped residual TD3 actor inside the diagram."""
     from models.residual_actor import load_actor
     return dict(residual_actor=load_actor(SHIPPED_RESIDUAL))
+
+
+def ZeroResidual():
+    """The policy of a diagram whose ``a_l`` is an input: a zero residual
+    (the nominal region policy alone)."""
+    from diagrams.peg_in_hole_baselines import NominalPolicy
+    return NominalPolicy()
+
+
+def Configure(config: PegInHoleConfig, *, preset=None, grasp=None, friction=None,
+              wall_contact=None, top_contact=None, mixer=None, lam=None, hole_xy_error=None,
+              horizon=None) -> PegInHoleConfig:
+    """The config with the thesis's options replaced where given: ``preset``
+    (models.scenes.peg_hole.PRESETS: thesis or tight geometry, keeping the
+    friction and contact models), ``grasp`` (weld or friction), ``friction``
+    (small or big, models.scenes.peg_hole.FRICTION), the contact models of the
+    walls and the top, the mixer mode and its ``lam``, the hole estimate error
+    (m) and the horizon; validated (ValueError naming the field)."""
+    from diagrams.scenario import FingerGrasp, WeldGrasp
+    from models.scenes.peg_hole import FRICTION, peg_hole_preset
+    m = dataclasses.replace(config.mixer, **{k: v for k, v in (("mode", mixer), ("lam", lam))
+                                             if v is not None})
+    scene = config.scene
+    if preset is not None:
+        scene = peg_hole_preset(preset, friction=scene.friction,
+                                wall_contact=scene.wall_contact, top_contact=scene.top_contact)
+    extra = {k: v for k, v in (("wall_contact", wall_contact), ("top_contact", top_contact))
+             if v is not None}
+    if friction is not None:
+        extra["friction"] = FRICTION[friction]
+    scene = dataclasses.replace(scene, **extra)
+    g = config.scenario.grasp
+    if grasp == "weld":
+        g = WeldGrasp()
+    elif grasp == "friction" and not isinstance(g, FingerGrasp):
+        g = FingerGrasp()
+    changes = {k: v for k, v in (("hole_xy_error", hole_xy_error), ("horizon", horizon))
+               if v is not None}
+    return dataclasses.replace(config, mixer=m, **changes, scenario=dataclasses.replace(
+        config.scenario, scene=scene, grasp=g)).validate()
+
+
+def GraspName(config: PegInHoleConfig) -> str:
+    """friction (the peg between the fingers) or weld."""
+    from diagrams.scenario import FingerGrasp
+    return "friction" if isinstance(config.scenario.grasp, FingerGrasp) else "weld"
+
+
+def PresetName(scene: PegHoleScene) -> str:
+    """The preset whose geometry the scene has (its friction and contact models
+    aside), or custom."""
+    from models.scenes.peg_hole import PRESETS, peg_hole_preset
+    for name in PRESETS:
+        if peg_hole_preset(name, friction=scene.friction, wall_contact=scene.wall_contact,
+                           top_contact=scene.top_contact) == scene:
+            return name
+    return "custom"
+
+
+def Observing(config: PegInHoleConfig, actor) -> PegInHoleConfig:
+    """The config observing what a residual actor was trained on (its policy
+    file records the observation: wrench, tilt, history); unchanged for None."""
+    if actor is None:
+        return config
+    return dataclasses.replace(config, observation=ObservationConfig(
+        wrench=actor.wrench, tilt=actor.tilt, history=actor.history)).validate()

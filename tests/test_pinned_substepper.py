@@ -24,14 +24,14 @@ def _goals(measured, steps, **kw):
     goals, count, tick = [], 0, 0
     while len(goals) < steps:
         assert count == len(goals)                     # one count per learning step
-        goal = sys.GetOutputPort("X_WP_goal").Eval(ctx).translation()
-        sys.GetInputPort("X_WP").FixValue(ctx, RigidTransform(X0 + [measured(goal[0] - X0[0]), 0, 0]))
+        goal = sys.GetOutputPort("X_WC_goal").Eval(ctx).translation()
+        sys.GetInputPort("X_WC").FixValue(ctx, RigidTransform(X0 + [measured(goal[0] - X0[0]), 0, 0]))
         tick += 1
         sim.AdvanceTo((tick - 0.5) * 1e-3)
         new = int(sys.GetOutputPort("step_count").Eval(ctx)[0])
         if new != count:
             count = new
-            goals.append(sys.GetOutputPort("X_WP_goal").Eval(ctx).translation()[0] - X0[0])
+            goals.append(sys.GetOutputPort("X_WC_goal").Eval(ctx).translation()[0] - X0[0])
     return np.array(goals)
 
 
@@ -89,18 +89,18 @@ def test_hold_resets_the_count_and_the_plan():
     ctx = sys.CreateDefaultContext()
     sys.Hold(ctx, RigidTransform(X0))
     sys.GetInputPort("action").FixValue(ctx, [STEP, 0, 0, 0, 0, 0])
-    sys.GetInputPort("X_WP").FixValue(ctx, RigidTransform(X0))
+    sys.GetInputPort("X_WC").FixValue(ctx, RigidTransform(X0))
     sim = Simulator(sys, ctx)
     sim.AdvanceTo(0.0305)           # steps start at 0, 11 and 22 ms (10 sub-steps, then the check)
     assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 3
     sys.Hold(ctx, RigidTransform(X0 + [0.01, 0, 0]))
     assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 0
     assert sys.GetOutputPort("step_done").Eval(ctx)[0] == 1
-    np.testing.assert_allclose(sys.GetOutputPort("X_WP_goal").Eval(ctx).translation(), X0 + [0.01, 0, 0])
+    np.testing.assert_allclose(sys.GetOutputPort("X_WC_goal").Eval(ctx).translation(), X0 + [0.01, 0, 0])
 
 
 def test_the_plan_gives_the_setpoint_the_port_gives():
-    """Plan.setpoint (for callers holding a plan) and the X_WP_desired port agree at every
+    """Plan.setpoint (for callers holding a plan) and the X_WC_desired port agree at every
     tick of a step that translates and rotates."""
     from pydrake.math import RollPitchYaw
     sys = TrajectorySubstepper(settle_ticks=3)
@@ -108,13 +108,13 @@ def test_the_plan_gives_the_setpoint_the_port_gives():
     X = RigidTransform(RollPitchYaw(0.1, 0.2, -0.3), X0)
     sys.Hold(ctx, X)
     sys.GetInputPort("action").FixValue(ctx, [0.002, -0.001, 0.001, 0.01, 0.0, -0.02])
-    sys.GetInputPort("X_WP").FixValue(ctx, X)
+    sys.GetInputPort("X_WC").FixValue(ctx, X)
     sim = Simulator(sys, ctx)
     for k in range(30):
         sim.AdvanceTo((k + 0.5) * 1e-3)
         plan = sys.plan(ctx)
         np.testing.assert_allclose(plan.setpoint().GetAsMatrix4(),
-                                   sys.GetOutputPort("X_WP_desired").Eval(ctx).GetAsMatrix4(), atol=1e-12)
+                                   sys.GetOutputPort("X_WC_desired").Eval(ctx).GetAsMatrix4(), atol=1e-12)
         np.testing.assert_allclose(plan.X_start.translation(), X0, atol=1e-12)
 
 
@@ -153,7 +153,7 @@ def test_a_held_pose_holds_until_the_first_action():
     X = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.5, -0.1, 0.2])
     sys = TrajectorySubstepper(X_WP_initial=X)
     ctx = sys.CreateDefaultContext()
-    for name in ("X_WP_desired", "X_WP_goal"):
+    for name in ("X_WC_desired", "X_WC_goal"):
         np.testing.assert_allclose(sys.GetOutputPort(name).Eval(ctx).GetAsMatrix4(), X.GetAsMatrix4(), atol=1e-12)
     assert sys.GetOutputPort("step_count").Eval(ctx)[0] == 0 and sys.GetOutputPort("step_done").Eval(ctx)[0] == 1
 
@@ -169,12 +169,12 @@ def test_the_setpoints_slerp_along_the_shortest_path(yaw0, yaw1):
     sys.Hold(ctx, X0)
     delta = np.angle(np.exp(1j * (yaw1 - yaw0)))
     sys.GetInputPort("action").FixValue(ctx, [0, 0, 0, 0, 0, delta])
-    sys.GetInputPort("X_WP").FixValue(ctx, X0)
+    sys.GetInputPort("X_WC").FixValue(ctx, X0)
     n = int(np.ceil(np.degrees(abs(delta))))      # 1 sub-step per degree here, by hand
     sim = Simulator(sys, ctx)
     for i in range(1, n + 1):
         sim.AdvanceTo((i - 0.5) * 1e-3)
-        yaw = RollPitchYaw(sys.GetOutputPort("X_WP_desired").Eval(ctx).rotation()).yaw_angle()
+        yaw = RollPitchYaw(sys.GetOutputPort("X_WC_desired").Eval(ctx).rotation()).yaw_angle()
         assert np.angle(np.exp(1j * (yaw - yaw0 - delta * i / n))) == pytest.approx(0.0, abs=1e-9)
 
 
@@ -191,9 +191,9 @@ def test_a_translation_keeps_the_orientation_exactly():
         ctx = sys.CreateDefaultContext()
         sys.Hold(ctx, X)
         sys.GetInputPort("action").FixValue(ctx, [0.002, 0, 0, 0, 0, 0])
-        sys.GetInputPort("X_WP").FixValue(ctx, X)
+        sys.GetInputPort("X_WC").FixValue(ctx, X)
         sim = Simulator(sys, ctx)
         for k in range(20):
             sim.AdvanceTo((k + 0.5) * 1e-3)
-            np.testing.assert_allclose(sys.GetOutputPort("X_WP_desired").Eval(ctx).rotation().matrix(),
+            np.testing.assert_allclose(sys.GetOutputPort("X_WC_desired").Eval(ctx).rotation().matrix(),
                                        X.rotation().matrix(), atol=1e-12)

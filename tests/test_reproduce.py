@@ -1,14 +1,16 @@
 """The front end from a demonstration file to the task the robot performs."""
 
 import json
+import re
 
 import pytest
 
 from apps import reproduce
-from classification.demonstration import TASKS as LABELS
-from classification.demonstration import write_csv
+from classification.io_csv_npz import write_csv
+from classification.labels import LABELS
 from classification.synthesize import SynthesisConfig, synthesize_with_truth
 from diagrams.tasks import TASKS
+from frontend.runtime import DEFAULT_TABLE_FRAME
 
 # Held-out seeds (training uses the synthetic set of seed 0). 920025 is a
 # peg-in-hole demonstration the calibrated model is unsure of: pick_and_place
@@ -29,7 +31,7 @@ def test_the_registry_maps_every_classifier_label_to_a_task():
     assert set(LABELS) == set(TASKS)
     for label in LABELS:
         spec = TASKS[label]
-        assert callable(spec.make) and callable(spec.reset) and callable(spec.from_demo)
+        assert callable(spec.make) and callable(spec.reset) and callable(spec.from_demonstration)
 
 
 @pytest.mark.parametrize("task", sorted(DEMO_SEED))
@@ -70,11 +72,11 @@ def test_the_demonstrated_hole_moves_the_block():
     the object by d in the table frame moves the hole and the block by R_WT d. With the
     table turned 90 degrees about z, d = (40, -30, 0) mm is (30, 40, 0) mm in the world."""
     import numpy as np
-    from classification.task_parameters import Calibration
+    from classification.task_parameters import TableFrame
     from frontend import pipeline
     from models.scenes.peg_hole import PegHoleScene
     demo, _ = synthesize_with_truth("peg_in_hole", DEMO_SEED["peg_in_hole"], SynthesisConfig())
-    calibration = Calibration(xyz=[0.55, 0.05, 0.0], rpy=[0.0, 0.0, np.pi / 2]).validate()
+    calibration = TableFrame(xyz=[0.55, 0.05, 0.0], rpy=[0.0, 0.0, np.pi / 2]).validate()
     d = np.array([0.04, -0.03, 0.0])
     here = pipeline.task_parameters(demo, "peg_in_hole", calibration)
     there = pipeline.task_parameters(_shifted(demo, d), "peg_in_hole", calibration)
@@ -83,7 +85,7 @@ def test_the_demonstrated_hole_moves_the_block():
     for params in (here, there):
         config, options = pipeline.prepare_task("peg_in_hole", params)
         np.testing.assert_allclose(config.scene.block_xy, params.hole.position[:2], atol=1e-12)
-        assert options["hole_error"] == (0.0, 0.0, 0.0)     # a recording: the estimate is the truth
+        np.testing.assert_array_equal(options["estimate"].vector(), np.zeros(4))   # a recording: the estimate is the truth
         blocks.append(np.array(config.scene.block_xy))
     np.testing.assert_allclose(blocks[1] - blocks[0], [0.03, 0.04], atol=1e-9)
     assert np.linalg.norm(blocks[0] - PegHoleScene().block_xy) > 0.01      # not the default block
@@ -94,8 +96,9 @@ def test_a_demonstration_is_performed_with_its_parameters(tmp_path):
     hole moved by d (the default calibration is a translation)."""
     import numpy as np
     from frontend import pipeline
+    from frontend.runtime import LoadTableFrame
     demo, _ = synthesize_with_truth("peg_in_hole", DEMO_SEED["peg_in_hole"], SynthesisConfig())
-    base = pipeline.task_parameters(demo, "peg_in_hole", reproduce.load_calibration(None))
+    base = pipeline.task_parameters(demo, "peg_in_hole", LoadTableFrame(None))
     moved = write_csv(_shifted(demo, [0.03, -0.02, 0.0]), tmp_path / "moved.csv")
     out = tmp_path / "run.json"
     assert reproduce.main([str(moved), "--task", "peg_in_hole", "--no-meshcat", "--json", str(out)]) == 0
@@ -111,10 +114,11 @@ def classifier():
     return pipeline.load_classifier()
 
 
-def _plan(classifier, path, *flags):
-    """reproduce's pipeline on ``path`` with ``flags``, planning only, with one loaded model."""
-    args = reproduce.build_parser().parse_args([str(path), "--plan-only", *flags])
-    return reproduce.reproduce(args, classifier=classifier)
+def _plan(classifier, path, min_confidence=None, task=None):
+    """frontend.Reproduce on ``path``, planning only, with one loaded model."""
+    from frontend.runtime import Reproduce, ReproduceRequest
+    return Reproduce(ReproduceRequest(demo_path=str(path), min_confidence=min_confidence, task=task,
+                                      plan_only=True), classifier=classifier)
 
 
 def _top(classifier, path):
@@ -126,15 +130,16 @@ def test_the_confidence_threshold_at_its_boundary(tmp_path, classifier, capsys):
     """Acted on at a threshold equal to the top probability, refused (the top two named) at
     the next float above it; --task overrides any threshold."""
     import numpy as np
-    from frontend.pipeline import LowConfidence
     path = _demo(tmp_path, "peg_in_hole", DEMO_SEED["peg_in_hole"])
     p = _top(classifier, path)
     assert 0.0 < p < 1.0
-    assert _plan(classifier, path, "--min-confidence", repr(p))["task"] == "peg_in_hole"
-    with pytest.raises(LowConfidence, match=r"not confident enough to act: peg_in_hole .*--task"):
-        _plan(classifier, path, "--min-confidence", repr(float(np.nextafter(p, 1.0))))
-    plan = _plan(classifier, path, "--min-confidence", "1", "--task", "screw")
-    assert plan["task"] == "screw" and plan["overridden"] and plan["label"] == "peg_in_hole"
+    acted = _plan(classifier, path, min_confidence=p)
+    assert not acted.refused and acted.task == "peg_in_hole"
+    refused = _plan(classifier, path, min_confidence=float(np.nextafter(p, 1.0)))
+    assert refused.refused and refused.task is None
+    assert re.search(r"not confident enough to act: peg_in_hole .*--task", refused.refusal)
+    plan = _plan(classifier, path, min_confidence=1.0, task="screw")
+    assert plan.task == "screw" and plan.overridden and plan.label == "peg_in_hole"
 
 
 def test_check_confidence_compares_the_top_probability_only():
@@ -158,7 +163,7 @@ def test_an_unsure_demonstration_is_refused_at_the_default_threshold(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "pick_and_place" in err and "peg_in_hole" in err and "--task" in err
     assert not out.exists()
-    assert _plan(classifier, path, "--task", "peg_in_hole")["overridden"]
+    assert _plan(classifier, path, task="peg_in_hole").overridden
 
 
 def test_a_corrupt_file_exits_2(tmp_path, capsys):

@@ -30,7 +30,7 @@ def runs():
         q7.append(e.port("panda_state")[6])
         # At the end of each step: how far the goal is ahead of the measured hand pose.
         sub, ctrl = e.task.stack.substepper, e.task.stack.controller
-        X_goal = sub.GetOutputPort("X_WP_goal").Eval(sub.GetMyContextFromRoot(e.context))
+        X_goal = sub.GetOutputPort("X_WC_goal").Eval(sub.GetMyContextFromRoot(e.context))
         X = ctrl.GetOutputPort("X_WC").Eval(ctrl.GetMyContextFromRoot(e.context))
         gaps.append((X_goal.rotation().multiply(X.rotation().inverse()).ToAngleAxis().angle(),
                      np.linalg.norm(X_goal.translation() - X.translation())))

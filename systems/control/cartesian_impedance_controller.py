@@ -90,7 +90,8 @@ class _Scratch:
 
 class CartesianImpedanceController(LeafSystem):
     """Inputs: ``panda_state`` (q, v: 7 + 7; rad, rad/s), ``X_WC_desired``
-    (RigidTransform of the controlled frame C in the world; abstract),
+    (RigidTransform of the controlled frame C, the plant's frame ``frame_name``, in
+    the world; abstract),
     ``V_WC_desired`` (spatial velocity (w, v) in the world, rad/s and m/s;
     optional, zero when not connected).
     Outputs: ``tau`` (7 Nm, the held command), ``diagnostics`` (pose error 6,
@@ -100,7 +101,7 @@ class CartesianImpedanceController(LeafSystem):
     ``gravity=False`` omits the g(q) term, where the robot compensates gravity
     itself (a Panda in torque mode: the hardware station says so)."""
 
-    def __init__(self, controller_plant, frame_name: str = "P", *,
+    def __init__(self, controller_plant, frame_name: str, *,
                  stiffness=(600, 600, 600, 1600, 1600, 1600),
                  damping_ratio: float = 1.0,
                  nullspace_stiffness: float = 10.0,
