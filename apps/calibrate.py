@@ -20,7 +20,7 @@ from cv2.calibrateCamera over all views, the table view's pose from cv2.solvePnP
 is checked before anything is written: a view with too few corners (--min-corners), a
 blurred one (--max-blur), markers the board spec does not have, or corners that do not fit
 the spec after calibration (--max-view-error) are refused naming the image. The clock offset
-is written as 0: python -m apps.extract --estimate-offset measures it.
+is written as 0: the --estimate-offset option of apps.extract measures it.
 
 --plot draws the detected corners (green) and the board reprojected through the result (red
 crosses, outline, upright axes) on the table view.

@@ -26,7 +26,7 @@ which no hand is found.
 
 Inputs: VIDEO, any file OpenCV reads; --object-track, a CSV with the header
 t,obj_x,obj_y,obj_z,obj_qw,obj_qx,obj_qy,obj_qz (s, m in the table frame, unit
-quaternion, scalar first); --camera-calibration, a YAML file (python -m apps.calibrate
+quaternion, scalar first); --camera-calibration, a YAML file (apps.calibrate
 writes one from views of a ChArUco board; models/calibration/kinect_table.yaml, the
 default, documents every field); --depth, a folder of 16-bit depth images aligned to
 the colour frames, one per frame in file-name order.

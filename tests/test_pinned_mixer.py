@@ -6,7 +6,16 @@ with actions small enough that no clipping applies."""
 import numpy as np
 import pytest
 
-from systems.peg_in_hole.lambda_mixer import LambdaMixer
+from systems.peg_in_hole.lambda_mixer import LambdaMixer as _LambdaMixer
+
+# The shipped sub-stepper's limits (SubstepperConfig: 10 mm and pi/50 rad a learning step),
+# which the systems now take from the scenario.
+LIMITS = dict(max_translation=0.010, max_rotation=np.pi / 50)
+
+
+def LambdaMixer(*args, **kwargs):
+    return _LambdaMixer(*args, **{**LIMITS, **kwargs})
+
 
 I, II, III = 1, 2, 3
 A_N = np.array([0.002, -0.001, -0.004, 0.0, 0.0, 0.0])          # m, rad

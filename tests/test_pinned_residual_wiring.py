@@ -10,8 +10,17 @@ import torch
 from diagrams.episode import TaskEpisode
 from diagrams.peg_in_hole import PegInHoleConfig
 from models.residual_actor import ResidualActor
-from systems.control.trajectory_substepper import clip_action
+from systems.control.trajectory_substepper import clip_action as _clip_action
 from training.config import above_hole_start
+
+# The shipped sub-stepper's limits (SubstepperConfig: 10 mm and pi/50 rad a learning step),
+# which the systems now take from the scenario.
+LIMITS = dict(max_translation=0.010, max_rotation=np.pi / 50)
+
+
+def clip_action(*args, **kwargs):
+    return _clip_action(*args, **{**LIMITS, **kwargs})
+
 
 SCALE = np.array([0.01] * 3 + [np.pi / 50] * 3)
 

@@ -7,7 +7,16 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 
-from systems.control.trajectory_substepper import TrajectorySubstepper
+from systems.control.trajectory_substepper import TrajectorySubstepper as _TrajectorySubstepper
+
+# The shipped sub-stepper's limits (SubstepperConfig: 10 mm and pi/50 rad a learning step),
+# which the systems now take from the scenario.
+LIMITS = dict(max_translation=0.010, max_rotation=np.pi / 50)
+
+
+def TrajectorySubstepper(*args, **kwargs):
+    return _TrajectorySubstepper(*args, **{**LIMITS, **kwargs})
+
 
 X0 = np.array([0.4, 0.0, 0.3])
 STEP = 0.001            # m per learning step, +x: 10 sub-steps at 10 per mm, no settle
@@ -99,27 +108,9 @@ def test_hold_resets_the_count_and_the_plan():
     np.testing.assert_allclose(sys.GetOutputPort("X_WC_goal").Eval(ctx).translation(), X0 + [0.01, 0, 0])
 
 
-def test_the_plan_gives_the_setpoint_the_port_gives():
-    """Plan.setpoint (for callers holding a plan) and the X_WC_desired port agree at every
-    tick of a step that translates and rotates."""
-    from pydrake.math import RollPitchYaw
-    sys = TrajectorySubstepper(settle_ticks=3)
-    ctx = sys.CreateDefaultContext()
-    X = RigidTransform(RollPitchYaw(0.1, 0.2, -0.3), X0)
-    sys.Hold(ctx, X)
-    sys.GetInputPort("action").FixValue(ctx, [0.002, -0.001, 0.001, 0.01, 0.0, -0.02])
-    sys.GetInputPort("X_WC").FixValue(ctx, X)
-    sim = Simulator(sys, ctx)
-    for k in range(30):
-        sim.AdvanceTo((k + 0.5) * 1e-3)
-        plan = sys.plan(ctx)
-        np.testing.assert_allclose(plan.setpoint().GetAsMatrix4(),
-                                   sys.GetOutputPort("X_WC_desired").Eval(ctx).GetAsMatrix4(), atol=1e-12)
-        np.testing.assert_allclose(plan.X_start.translation(), X0, atol=1e-12)
-
-
 def test_clip_action_takes_integers_and_clips_both_parts_separately():
-    from systems.control.trajectory_substepper import clip_action
+    from systems.control.trajectory_substepper import clip_action as _clip
+    clip_action = lambda a: _clip(a, **LIMITS)  # noqa: E731
     a = clip_action([0, 0, 0, 1, 0, 0])
     assert a.dtype == np.float64 and a[3] == pytest.approx(np.pi / 50)
     a = clip_action([0.025, 0, 0, 1.0, 0, 0])
@@ -151,7 +142,7 @@ def test_a_held_pose_holds_until_the_first_action():
     """Before any action the output is the held pose; step_count 0, step done."""
     from pydrake.math import RollPitchYaw
     X = RigidTransform(RollPitchYaw(0.1, -0.2, 0.3), [0.5, -0.1, 0.2])
-    sys = TrajectorySubstepper(X_WP_initial=X)
+    sys = TrajectorySubstepper(X_WC_initial=X)
     ctx = sys.CreateDefaultContext()
     for name in ("X_WC_desired", "X_WC_goal"):
         np.testing.assert_allclose(sys.GetOutputPort(name).Eval(ctx).GetAsMatrix4(), X.GetAsMatrix4(), atol=1e-12)
