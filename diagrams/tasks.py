@@ -144,9 +144,12 @@ def file_tag(path=None, data=None):
     starts ``!PegInHole``), or None for an untagged one; ValueError naming the
     file for YAML that does not parse."""
     import yaml
+
+    from d2a_io.yaml_check import checked_yaml_text
     where = path or "YAML"
+    # a regular file within the size limit, nesting bounded: checked before yaml reads it
+    text = checked_yaml_text(None if data is not None else path, data, str(where))
     try:
-        text = data if data is not None else open(path, encoding="utf-8").read()
         node = yaml.compose(text)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise ValueError(f"{where}: {' '.join(str(e).split())}") from None

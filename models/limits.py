@@ -31,8 +31,9 @@ class Limit(NamedTuple):
 
 # --- the robot and its workspace ---------------------------------------------------------
 #: Horizontal distance of a table-top target from the Panda's base axis (m).
-REACH_XY = Limit(0.25, 0.75, "m", "where the Panda (855 mm reach) holds its hand pointing down "
-                                  "over a table-top object; nearer is inside its own base")
+REACH_XY = Limit(0.25, 0.80, "m", "where the Panda (855 mm reach) holds its hand pointing down "
+                                  "over a table-top object (main performed a pick-and-place "
+                                  "placed 0.753 m out); nearer is inside its own base")
 #: Height of a demonstrated target above the table (m).
 REACH_Z = Limit(-0.05, 0.5, "m", "a table-top object the hand reaches pointing down")
 #: The Panda's joint limits (rad), Franka's datasheet (the URDF's values).

@@ -857,19 +857,19 @@ def _round_two_cases() -> list:
           Case("reproduce", ["{in}/r2_demo_x1000.csv"] + M, "obj_x", "demo positions x1000", subprocess=True)]
     # 2. files that are not regular files: refused at once, not read for a minute
     C += [Case("run_task", ["peg_in_hole", "--scenario", "{in}/r2_fifo.yaml"], "FIFO", "--scenario a FIFO"),
-          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_fifo.yaml"], "FIFO",
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--table-frame", "{in}/r2_fifo.yaml"], "FIFO",
                "--calibration a FIFO"),
           Case("classify", ["predict", "{in}/r2_fifo.csv", "--model", "{in}/model_dtw.npz", "--quiet"], "FIFO",
                "predict a FIFO CSV"),
           Case("train_residual", ["--out", "{out}/run", "--test", "--config", "{in}/r2_fifo.yaml"], "FIFO",
                "--config a FIFO"),
-          Case("extract", ["{in}/r2_fifo.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml",
+          Case("extract", ["{in}/r2_fifo.avi", "--object-track", "{in}/track.csv", "--camera-calibration", "{in}/cal.yaml",
                            "--out", "{out}/d.csv", "--quiet"], "FIFO", "VIDEO a FIFO"),
-          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_fifo.csv", "--calibration", "{in}/cal.yaml",
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_fifo.csv", "--camera-calibration", "{in}/cal.yaml",
                            "--out", "{out}/d.csv", "--quiet"], "FIFO", "--object-track a FIFO"),
-          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/r2_fifo.yaml",
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--camera-calibration", "{in}/r2_fifo.yaml",
                            "--out", "{out}/d.csv", "--quiet"], "FIFO", "--calibration a FIFO"),
-          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--calibration", "{in}/cal.yaml",
+          Case("extract", ["{in}/clip.avi", "--object-track", "{in}/track.csv", "--camera-calibration", "{in}/cal.yaml",
                            "--out", "{out}/d.csv", "--quiet", "--timestamps", "{in}/r2_fifo.txt"], "FIFO",
                "--timestamps a FIFO"),
           Case("classify", ["predict", "{in}/r2_passwd.csv", "--model", "{in}/model_dtw.npz", "--quiet"],
@@ -890,11 +890,11 @@ def _round_two_cases() -> list:
                "sweep grid of 1e7 points"),
           Case("experiments", ["sweep", "{in}/r2_sweep_repeat.yaml", "--out", "{out}/sw"], "twice",
                "sweep grid value repeated"),
-          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_big.yaml"], "larger",
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--table-frame", "{in}/r2_cal_big.yaml"], "larger",
                "--calibration of 2.4 MB"),
-          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_deep.yaml"], "nested",
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--table-frame", "{in}/r2_cal_deep.yaml"], "nested",
                "--calibration nested 100000 deep"),
-          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--calibration", "{in}/r2_cal_dup.yaml"],
+          Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--table-frame", "{in}/r2_cal_dup.yaml"],
                "duplicate key", "--calibration duplicate key")]
     # 7. plain defects
     C += [Case("reproduce", ["{in}/good.csv", "--no-meshcat", "--model", "{in}/model_1ch.npz"], "channels",
@@ -904,7 +904,7 @@ def _round_two_cases() -> list:
           Case("insert", ["--episodes", "1", "--policy", "residual:{in}/r2_nanweights.pt"], "r2_nanweights.pt",
                "--policy with NaN weights")]
     V = dict(needs_video=True)
-    O = ["--calibration", "{in}/cal.yaml", "--out", "{out}/d.csv", "--quiet"]
+    O = ["--camera-calibration", "{in}/cal.yaml", "--out", "{out}/d.csv", "--quiet"]
     C += [Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_track_short.csv"] + O, "covers",
                "a track covering 1 of 9 frames", **V),
           Case("extract", ["{in}/clip.avi", "--object-track", "{in}/r2_track_x1000.csv"] + O, "beyond 10 m",

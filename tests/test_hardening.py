@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("xy, match", [([math.nan, math.nan], "finite"), ([1e300, 1e300], "out of reach"),
-                                       ([3.0, 0.0], "reach is 0.25 to 0.75 m"), ([0.0, 0.0], "out of reach")])
+                                       ([3.0, 0.0], "reach is 0.25 to 0.8 m"), ([0.0, 0.0], "out of reach")])
 def test_a_scene_out_of_the_pandas_reach_is_refused_stating_the_reach(xy, match):
     from models.scenes import NutBoltScene, PegHoleScene, PickPlaceScene
     with pytest.raises(ValueError, match=match):
