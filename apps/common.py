@@ -62,6 +62,7 @@ the app's bad inputs to :func:`cases` there.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import math
 import os

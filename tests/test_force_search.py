@@ -230,7 +230,7 @@ def test_a_seeded_tight_episode_repeats_exactly():
     for _ in range(2):
         trace = []
         record = run_episode(episode, None, 200000, on_step=lambda e, o, a, info: trace.append(
-            np.r_[o, info["a_l"], info["phase"]]))
+            np.r_[o, info["a_l"], e.port("phase")[0]]))
         record.pop("wall_s")
         runs.append((record, np.array(trace)))
     assert runs[0][0] == runs[1][0]
