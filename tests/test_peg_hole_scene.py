@@ -117,18 +117,23 @@ def test_fingers_clear_the_block_at_full_insertion(station):
     assert lowest > depth_of_hole_top + 0.003, lowest
 
 
-def _drop(xy_offset, z_above_top=0.01, seconds=0.8, wall_contact="hydroelastic",
-          top_contact="point"):
-    c = peg_hole_preset("thesis", wall_contact=wall_contact, top_contact=top_contact)
+def _free_peg(c):
+    """A simulator of the scene ``c`` with its peg free (no robot): (simulator, plant,
+    the plant's context, the peg body)."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=0.001, discrete_contact_approximation="lagged",
         contact_model="hydroelastic_with_fallback"), builder)
     peg = AddPegHoleScene(plant, c).object_body
     plant.Finalize()
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    sim = Simulator(builder.Build())
+    return sim, plant, plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), peg
+
+
+def _drop(xy_offset, z_above_top=0.01, seconds=0.8, wall_contact="hydroelastic",
+          top_contact="point"):
+    c = peg_hole_preset("thesis", wall_contact=wall_contact, top_contact=top_contact)
+    sim, plant, pc, peg = _free_peg(c)
     x, y = c.block_xy
     plant.SetFreeBodyPose(pc, peg, RigidTransform(
         [x + xy_offset[0], y + xy_offset[1], c.block_height + z_above_top + c.peg_length / 2]))
@@ -162,14 +167,7 @@ def test_a_wall_stops_a_tilted_peg_thrown_at_it():
     from pydrake.math import RollPitchYaw
     from pydrake.multibody.math import SpatialVelocity
     c = peg_hole_preset("thesis")
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=0.001, discrete_contact_approximation="lagged",
-        contact_model="hydroelastic_with_fallback"), builder)
-    peg = AddPegHoleScene(plant, c).object_body
-    plant.Finalize()
-    sim = Simulator(builder.Build())
-    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    sim, plant, pc, peg = _free_peg(c)
     x, y = c.block_xy
     R = RollPitchYaw(0.0, np.radians(1.5), 0.0).ToRotationMatrix()
     p_bottom = np.array([x, y, c.block_height - 0.04])
