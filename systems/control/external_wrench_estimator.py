@@ -19,9 +19,10 @@ nothing is subtracted.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.control.arm_plant_context import DeclareArmPlantContext
 
 
 class ExternalWrenchEstimator(LeafSystem):
@@ -54,18 +55,11 @@ class ExternalWrenchEstimator(LeafSystem):
             self._load = (body.body_frame(), inertia.get_com(), inertia.get_mass() * g_W)
         self._state = self.DeclareVectorInputPort("panda_state", 14)
         self._tau = self.DeclareVectorInputPort("tau_external", 7)
-        self._scratch = self.DeclareCacheEntry(
-            description="controller plant context",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(controller_plant.CreateDefaultContext()),
-                calc=self._CalcPlantContext),
-            prerequisites_of_calc={self._state.ticket()})
+        self._scratch = DeclareArmPlantContext(self, controller_plant, self._state,
+                                               "controller plant context")
         self.DeclareVectorOutputPort(
             "F_C_W", 6, self._CalcWrench,
             prerequisites_of_calc={self._scratch.ticket(), self._tau.ticket()})
-
-    def _CalcPlantContext(self, context, value):
-        self._plant.SetPositions(value.get_mutable_value(), self._state.Eval(context)[:7])
 
     def load_torque(self, plant_context) -> np.ndarray:
         """tau_load = J_cm^T m g (N m): the load's weight on the arm joints."""

@@ -5,8 +5,9 @@ import time
 import numpy as np
 from drake import lcmt_panda_command
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.control.arm_plant_context import DeclareArmPlantContext
 from systems.hardware.lcm_codec import command_is_valid
 
 #: drake-franka-driver's damping gains (Nm s/rad) when no command is fresh
@@ -48,13 +49,8 @@ class FrankaTorqueDriver(LeafSystem):
         self._msg = self.DeclareAbstractInputPort("lcmt_panda_command",
                                                   AbstractValue.Make(lcmt_panda_command()))
         self._state = self.DeclareVectorInputPort("panda_state", 14)
-        self._plant_context = self.DeclareCacheEntry(
-            description="gravity plant context",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(gravity_plant.CreateDefaultContext()),
-                calc=lambda c, v: gravity_plant.SetPositions(v.get_mutable_value(),
-                                                             self._state.Eval(c)[:7])),
-            prerequisites_of_calc={self._state.ticket()})
+        self._plant_context = DeclareArmPlantContext(self, gravity_plant, self._state,
+                                                     "gravity plant context")
         self.DeclareVectorOutputPort("actuation", 7, self._CalcActuation)
         self.DeclareVectorOutputPort("command_ok", 1, self._CalcOk)
         self.DeclareVectorOutputPort("torque_commanded", 7, self._CalcCommanded)

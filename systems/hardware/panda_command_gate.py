@@ -7,10 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 from drake import lcmt_panda_command
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from models.panda import (ARM_EFFORT_LIMITS, ARM_POSITION_LOWER, ARM_POSITION_UPPER,
                           ARM_TORQUE_RATE_LIMIT, ARM_VELOCITY_LIMITS)
+from systems.control.arm_plant_context import DeclareArmPlantContext
 from systems.hardware.lcm_codec import PANDA_COMMAND_SERIALIZER
 
 #: Fault codes of the ``fault`` output and what each one means.
@@ -84,13 +85,7 @@ class PandaCommandGate(LeafSystem):
         self._state = self.DeclareVectorInputPort("panda_state", 14)
         self._tool_plant = tool_plant
         self._tool_frame = tool_plant.GetFrameByName(tool_frame)
-        self._p_WC = self.DeclareCacheEntry(
-            description="p_WC from q",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(tool_plant.CreateDefaultContext()),
-                calc=lambda c, v: tool_plant.SetPositions(v.get_mutable_value(),
-                                                          self._state.Eval(c)[:7])),
-            prerequisites_of_calc={self._state.ticket()})
+        self._p_WC = DeclareArmPlantContext(self, tool_plant, self._state, "p_WC from q")
         self._valid = self.DeclareVectorInputPort("status_valid", 1)
         self._utime = self.DeclareVectorInputPort("status_utime", 1)
         # last status utime (-1: none yet), time it changed (s), latched fault,
