@@ -424,6 +424,7 @@ def run_main(fn, argv=None) -> int:
     finally:
         _RUN["active"] = False
         _restore_sigterm(previous)
+        _forget_handled_interrupt()
 
 
 #: run_main's state: whether an app runs under it, whether SIGTERM came, replays whose
@@ -449,6 +450,17 @@ def _restore_sigterm(previous) -> None:
     import signal
     if previous is not None and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, previous)
+
+
+def _forget_handled_interrupt() -> None:
+    """Clear CPython's record of an unhandled Ctrl-C, once run_main has handled it.
+
+    A KeyboardInterrupt that leaves code run by ``exec`` of a *string* (scipy's lazy
+    ``array_api_compat`` import does that) sets the interpreter's "unhandled
+    KeyboardInterrupt" flag even when the exception is caught further up; the
+    interpreter then ends the process by SIGINT (status -2) instead of the 130 returned.
+    Every successful ``exec`` of a string resets the flag, so one empty one does."""
+    exec("", {})
 
 
 def _is_terminated(exc) -> bool:

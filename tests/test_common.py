@@ -216,3 +216,20 @@ def test_a_genuine_import_error_is_not_an_interrupt():
     with pytest.raises(ImportError):
         common.run_main(missing)
     assert not common.is_interrupt(ImportError("x"))
+
+
+def test_a_ctrl_c_handled_inside_exec_leaves_no_unhandled_interrupt_mark():
+    """A KeyboardInterrupt out of ``exec`` of a string (scipy's lazy imports do that) marks
+    CPython's "unhandled KeyboardInterrupt", which turns the 130 run_main returns into a
+    death by SIGINT (-2) at exit; run_main clears the mark once it has handled the interrupt."""
+    import ctypes
+    try:
+        mark = ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt")
+    except ValueError:
+        pytest.skip("this CPython keeps the mark where ctypes cannot read it")
+
+    def app(argv):
+        exec("raise KeyboardInterrupt")
+
+    assert common.run_main(app, []) == common.EXIT_INTERRUPTED
+    assert mark.value == 0
