@@ -26,8 +26,12 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m apps.demo
 
+# The suite runs on TEST_WORKERS processes (pytest-xdist), one a core: 5.6 min on 2 cores
+# against 11 min in one process. TEST_WORKERS=0 runs it in this process.
+TEST_WORKERS ?= 2
+
 test: $(EXTRAS_STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 # Mutation testing over the core modules ([tool.mutmut] in pyproject.toml, docs/testing.md):
 # tens of minutes on 2 cores, so not part of `make test` or CI. Survivors are listed at the
