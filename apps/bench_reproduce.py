@@ -19,7 +19,7 @@ HELD_OUT_SEED = 910000       # training and the reliability study use seeds belo
 
 
 def main_impl(argv=None):
-    from classification.calibration import DEFAULT_MIN_CONFIDENCE
+    from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE
     from frontend.runtime import DemonstratedTasks
     order = DemonstratedTasks()
     p = ArgumentParser(prog="python -m apps.bench_reproduce", description=__doc__)

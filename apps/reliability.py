@@ -43,7 +43,7 @@ def build_parser():
         description="Are the default classifier's probabilities honest? Reliability diagram, expected "
                     "calibration error and the choice of a default --min-confidence, measured on synthetic "
                     "demonstrations from seeds never used in training.",
-        epilog="The calibrated model is the one classification.calibration.default_calibrated_model() returns; "
+        epilog="The calibrated model is the one classification.probability_calibration.default_calibrated_model() returns; "
                "its temperature is cached under .cache/classification (or $D2A_CACHE_DIR). "
                "Exit status 2 on bad input, before any work.")
     p.add_argument("--seed", type=int, default=1,
@@ -56,7 +56,7 @@ def build_parser():
     p.add_argument("--target", type=float, default=0.99,
                    help="accuracy the accepted demonstrations must reach at the chosen min_confidence (default 0.99)")
     p.add_argument("--default", type=float, default=None, metavar="C",
-                   help="also report the sets at this threshold (default: classification.calibration."
+                   help="also report the sets at this threshold (default: classification.probability_calibration."
                         "DEFAULT_MIN_CONFIDENCE, the shipped default)")
     p.add_argument("--json", metavar="PATH", help="write the measured tables and the choice to PATH")
     p.add_argument("--plot", metavar="PNG", help="write the reliability diagram to PNG (.png, .svg or .pdf)")
@@ -98,7 +98,7 @@ def _check_args(args):
 
 
 def _model(args, log):
-    from classification.calibration import CalibratedClassifier, default_calibrated_model
+    from classification.probability_calibration import CalibratedClassifier, default_calibrated_model
 
     if not args.test:
         return default_calibrated_model(args.method, seed=TRAIN_SEED, progress=log)
@@ -126,7 +126,7 @@ def _held_out_sets(args):
 def _evaluate(clf, sets, bins):
     import numpy as np
 
-    from classification.calibration import reliability
+    from classification.probability_calibration import reliability
     from classification.conversions import to_sktime_panel
 
     out = {}
@@ -197,7 +197,7 @@ def _plot(res, choice, path, title):
 def main(argv=None):
     args = build_parser().parse_args(argv)
     _check_args(args)
-    from classification.calibration import DEFAULT_MIN_CONFIDENCE, choose_min_confidence
+    from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE, choose_min_confidence
     from classification.schema import DemonstrationWarning
 
     warnings.simplefilter("ignore", FutureWarning)

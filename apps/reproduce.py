@@ -48,7 +48,7 @@ VIDEO_ONLY_FLAGS = ("object_track", "camera_calibration", "timestamps", "depth")
 
 
 def build_parser():
-    from classification.calibration import DEFAULT_MIN_CONFIDENCE
+    from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE
     from diagrams.tasks import ordered
     p = ArgumentParser(prog="python -m apps.reproduce", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)

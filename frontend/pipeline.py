@@ -74,7 +74,7 @@ class Classification:
 def load_classifier(model_file=None, progress=None):
     """The calibrated default model (trained at first use from the seeded
     synthetic set, its temperature cached), or a model file, calibrated."""
-    from classification.calibration import calibrated_model_file, default_calibrated_model
+    from classification.probability_calibration import calibrated_model_file, default_calibrated_model
     if model_file is not None:
         return calibrated_model_file(model_file)[0]
     return default_calibrated_model("minirocket", seed=0, progress=progress)[0]

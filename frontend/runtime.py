@@ -259,7 +259,7 @@ def Reproduce(request: ReproduceRequest, classifier=None, meshcat=None, log=None
     DemonstrationError (a ValueError) for a bad demonstration file and
     ``error`` in the result says why the task's parameters could not be taken
     from it (TaskParameterError) or were refused by the task."""
-    from classification.calibration import DEFAULT_MIN_CONFIDENCE
+    from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE
     from frontend import pipeline
     t0 = time.perf_counter()
     log = log or (lambda message: None)

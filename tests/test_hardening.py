@@ -385,7 +385,7 @@ def test_a_replay_that_cannot_be_written_comes_after_the_json(tmp_path, monkeypa
 
 
 def test_files_written_with_the_users_umask(tmp_path):
-    from classification.calibration import _write_json_atomic
+    from classification.probability_calibration import _write_json_atomic
     old = os.umask(0o022)
     try:
         _write_json_atomic(tmp_path / "t.json", {"temperature": 1.5})
@@ -407,7 +407,7 @@ def test_an_actor_with_nan_weights_is_refused_naming_the_file(tmp_path):
 
 
 def test_a_model_of_another_channel_count_is_refused_by_the_library(tmp_path):
-    from classification.calibration import calibrated_model_file
+    from classification.probability_calibration import calibrated_model_file
     from classification.model_io import ModelFormatError, save_model
     from classification.presets import make_classifier
     from classification.conversions import to_sktime_panel

@@ -155,7 +155,7 @@ def test_an_unsure_demonstration_is_refused_at_the_default_threshold(tmp_path, c
     """The default threshold applies without the flag: a demonstration whose top
     probability is below it (measured here, not assumed) exits 3 and writes nothing;
     --task overrides it."""
-    from classification.calibration import DEFAULT_MIN_CONFIDENCE
+    from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE
     path = _demo(tmp_path, *UNSURE)
     assert _top(classifier, path) < DEFAULT_MIN_CONFIDENCE
     out = tmp_path / "never.json"

@@ -9,7 +9,7 @@ from sktime.utils.estimator_checks import check_estimator
 
 from apps import reliability as reliability_app
 from apps.common import run_main
-from classification.calibration import (
+from classification.probability_calibration import (
     CalibratedClassifier, choose_min_confidence, decision_scores, default_calibrated_model, fit_temperature,
     proba_is_calibrated, reliability, softmax)
 from classification.minirocket import MiniRocketClassifier
@@ -92,7 +92,7 @@ def test_svm_scores_follow_its_predictions(small_panel):
 
 
 def test_a_model_file_calibrated(small_panel, tmp_path):
-    from classification.calibration import calibrated_model_file
+    from classification.probability_calibration import calibrated_model_file
     from classification.model_io import save_model
     from classification.synthesize import clean, synthesize_dataset
 
@@ -115,7 +115,7 @@ def test_which_probabilities_are_honest():
 
 
 def test_default_calibrated_model_caches_its_temperature(tmp_path):
-    from classification.calibration import calibration_cache_path
+    from classification.probability_calibration import calibration_cache_path
 
     clf, meta = default_calibrated_model(progress=None)
     assert isinstance(clf, CalibratedClassifier) and meta["n_train"] == 93 and meta["n_folds"] == 5

@@ -168,7 +168,7 @@ class CalibratedClassifier(BaseClassifier):
     Examples
     --------
     >>> import numpy as np
-    >>> from classification.calibration import CalibratedClassifier
+    >>> from classification.probability_calibration import CalibratedClassifier
     >>> from classification.minirocket import MiniRocketClassifier
     >>> X = np.random.default_rng(0).normal(size=(12, 2, 12))
     >>> y = np.array(["a", "b"] * 6)
