@@ -3,6 +3,7 @@ from it, build the diagram the label chooses and let the robot perform it.
 
     python -m apps.reproduce demo.csv --json out/reproduce.json --record out/replay.html
     python -m apps.reproduce demo.csv --task screw          # the classifier overridden
+    python -m apps.reproduce demo.csv --scenario models/scenarios/peg_in_hole_tight.yaml
     python -m apps.reproduce --video rec.mp4 --object-track mocap.csv \
         --camera-calibration set_up.yaml                    # from the recording itself
 
@@ -16,6 +17,13 @@ recording's table frame (--table-frame YAML with xyz, rpy of the table frame
 in the world; default: the table frame 0.6 m in front of the robot, so
 that every synthetic demonstration maps into reach; --calibration is the
 flag's deprecated old name).
+
+The chosen task is configured from its shipped scenario (models/scenarios/
+TASK.yaml), or from a --scenario file of that task (the file's top-level tag,
+!PegInHole, names its task; give --scenario once per task). A scenario names
+the policy that performs it: peg_in_hole.yaml the shipped residual actor
+(policy: residual), peg_in_hole_tight.yaml the force-guided search (policy:
+force_search).
 
 Instead of a demonstration file, --video and --object-track give the recording
 (a colour video and the object's motion-capture track, as apps.extract reads
@@ -39,7 +47,7 @@ import argparse
 import sys
 
 from apps.common import (ArgumentParser, UsageError, add_hardware_arguments, add_video_arguments,
-                         check_video_inputs, describe, hardware_scenario, input_file,
+                         check_video_inputs, checked, describe, hardware_scenario, input_file,
                          report_safety_stop, prepare_output, probability, run_extraction,
                          run_main, save_replay, seed, start_meshcat, write_json)
 
@@ -58,6 +66,9 @@ def build_parser():
     p.add_argument("--model", metavar="FILE", help="a model file of apps.classify train "
                    "(default: the project's model, trained and cached at first use)")
     p.add_argument("--task", choices=ordered(), help="perform this task, whatever the label")
+    p.add_argument("--scenario", action="append", metavar="FILE.yaml",
+                   help="configure its task (named by the file's tag) from this scenario "
+                        "instead of the shipped one; once per task")
     p.add_argument("--min-confidence", type=probability, default=DEFAULT_MIN_CONFIDENCE,
                    help=f"refuse to act below this probability (default {DEFAULT_MIN_CONFIDENCE}, "
                         "from the reliability diagram, docs/classification.md)")
@@ -86,6 +97,14 @@ def load_table_frame(path):
         return LoadTableFrame(path)
     except ValueError as e:
         raise UsageError(f"--table-frame {e}") from None
+
+
+def scenario_files(paths):
+    """The --scenario files as {task: path} (UsageError naming the flag and file)."""
+    from frontend.runtime import ScenarioFiles
+    for path in paths or ():
+        input_file(path, "--scenario", suffixes=(".yaml", ".yml"))
+    return checked("--scenario", ScenarioFiles, paths)
 
 
 def hardware_of(args):
@@ -122,7 +141,7 @@ def check_inputs(args):
         prepare_output(path, flag, suffixes=suffixes)
     if args.model:
         input_file(args.model, "--model", kind="model")
-    request = ReproduceRequest(
+    request = ReproduceRequest(scenarios=scenario_files(args.scenario),
         source=str(args.demo if video is None else video), model=args.model, task=args.task,
         min_confidence=args.min_confidence, table_frame=load_table_frame(args.table_frame),
         seed=args.seed, plan_only=args.plan_only, record=bool(args.record),

@@ -9,9 +9,11 @@ The task's shipped scenario (models/scenarios/TASK.yaml) is the default
 configuration; --scenario takes another file of the same task (a file tagged
 for another task is refused). --pose-error (m) and --yaw-error (rad) set the
 estimate errors that the task's policy sees (drawn at reset; success is judged
-on the truth). The task runs with its shipped policies (peg-in-hole: the
-shipped residual actor inside the diagram; --policy force_search: its
-force-guided search). Episode i uses seed S + i.
+on the truth). The task runs with the policy its scenario names (peg-in-hole:
+policy: residual, the shipped residual actor inside the diagram, in
+peg_in_hole.yaml; policy: force_search, the force-guided search, in
+peg_in_hole_tight.yaml), or with --policy NAME another of the task's. Episode
+i uses seed S + i.
 
 --hardware runs the task on the hardware station over Drake's Panda LCM
 protocol (diagrams.hardware_station); with the default --lcm-url memq:// the
@@ -50,10 +52,11 @@ def build_parser():
                    help="bound (rad) of the uniform yaw-estimate error")
     p.add_argument("--horizon", type=positive_int, default=None,
                    help="learning steps per episode")
-    p.add_argument("--policy", choices=["shipped", "force_search"], default="shipped",
-                   help="shipped: the task's own (peg_in_hole: the shipped residual); "
-                        "force_search: peg_in_hole's force-guided search (the scenario's "
-                        "force_search:)")
+    p.add_argument("--policy", choices=["shipped", *policy_names()], default="shipped",
+                   help="shipped (default): the policy the scenario names (peg_in_hole's "
+                        "policy: residual, the shipped residual actor, in peg_in_hole.yaml; "
+                        "force_search, the force-guided search, in peg_in_hole_tight.yaml); "
+                        "another name: that policy of the task instead")
     add_workers_argument(p)
     p.add_argument("--json", metavar="PATH", help="write the results as JSON")
     p.add_argument("--graphviz", metavar="PATH.dot", help="write the task's diagram as Graphviz")
@@ -76,19 +79,27 @@ def task_config(args):
                    args.pose_error, args.yaw_error, args.horizon)
 
 
+def policy_names() -> list:
+    """Every policy name that a registered task's scenario can name."""
+    from diagrams.tasks import TASKS, ordered
+    return list(dict.fromkeys(n for t in ordered() for n in TASKS[t].policies))
+
+
 def policy_options(args, config):
-    """(config, builder options) for --policy: the task's shipped policies
-    inside the diagram, or peg-in-hole's force search."""
-    from diagrams.tasks import TASKS
-    if args.policy == "shipped":
-        return config, TASKS[args.task].perform_options()
-    if args.task != "peg_in_hole":
-        raise UsageError(f"--policy {args.policy} is a peg_in_hole policy")
-    if config.mixer.mode != "region":
-        raise UsageError("--policy force_search acts through the region mixer (the scenario's "
-                         "mixer.mode: region)")
-    from diagrams.peg_force_search import searching
-    return checked("--scenario", searching, config), {"force_search": True}
+    """(config, builder options) for --policy: the policy the scenario names
+    (shipped) or the one named here, inside the diagram (TaskSpec.perform_options)."""
+    import dataclasses
+
+    from diagrams.tasks import TASKS, ordered
+    spec = TASKS[args.task]
+    if args.policy != "shipped":
+        if args.policy not in spec.policies:
+            owners = [t for t in ordered() if args.policy in TASKS[t].policies]
+            raise UsageError(f"--policy {args.policy} is a {' and '.join(owners)} policy, "
+                             f"not a {args.task} one")
+        config = dataclasses.replace(config, policy=args.policy)
+    flag = "--scenario" if args.policy == "shipped" else "--policy"
+    return config, checked(flag, spec.perform_options, config)
 
 
 def hardware_config(args, config):

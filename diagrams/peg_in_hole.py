@@ -11,7 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.kinematics import SolvePoseIK
-from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig
+from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig, searching
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
@@ -92,12 +92,22 @@ class SpiralConfig:
     lift: float = 0.0
 
 
+#: The policies a peg-in-hole scenario can name (PegInHoleConfig.policy), each
+#: run inside the diagram when the task is performed (PerformOptions):
+#: ``residual`` the shipped residual TD3 actor (models/policies/residual.pt) over
+#: the nominal region policy, ``force_search`` the force-guided search
+#: (diagrams.peg_force_search, the config's ``force_search:``).
+POLICIES = ("residual", "force_search")
+
+
 @dataclass
 class PegInHoleConfig:
-    """The task: a scenario with a PegHoleScene, the nominal policy, the
-    mixer, success tolerance (m), horizon (learning steps) and the
-    hole-estimate error drawn at reset (disk radius m, yaw rad)."""
+    """The task: a scenario with a PegHoleScene, the policy that performs it
+    (one of POLICIES), the nominal policy, the mixer, success tolerance (m),
+    horizon (learning steps) and the hole-estimate error drawn at reset (disk
+    radius m, yaw rad)."""
     scenario: Scenario = field(default_factory=lambda: Scenario(scene=PegHoleScene()))
+    policy: str = "residual"
     nominal: NominalConfig = field(default_factory=NominalConfig)
     mixer: MixerConfig = field(default_factory=MixerConfig)
     spiral: SpiralConfig = field(default_factory=SpiralConfig)
@@ -117,6 +127,7 @@ class PegInHoleConfig:
 
     def validate(self) -> "PegInHoleConfig":
         check_scenario(self, PegHoleScene)
+        require(self, self.policy in POLICIES, "policy", f"must be one of {', '.join(POLICIES)}")
         self.observation.validate()
         self.force_search.validate()
         s = self.spiral
@@ -173,8 +184,10 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     ``lambda``, ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``,
     ``contact_results``, ``panda_state``, ``tau``. One learning step is one
     sub-stepper plan. With ``force_search`` the force-guided search
-    (diagrams.peg_force_search) computes a_l inside the diagram instead."""
-    config = dataclasses.replace(config).validate()
+    (diagrams.peg_force_search) computes a_l inside the diagram instead; the
+    diagram then observes what the search reads, the wrench and the tilt
+    (``observations`` of 18), whatever ``config.observation`` says."""
+    config = (searching(config) if force_search else dataclasses.replace(config)).validate()
     scene = config.scene
     builder = DiagramBuilder()
     stack = AddCompliantStack(builder, config.scenario)
@@ -314,6 +327,20 @@ def ShippedResidual() -> dict:
     """Builder options that run the shipped residual TD3 actor inside the diagram."""
     from models.residual_actor import load_actor
     return dict(residual_actor=load_actor(SHIPPED_RESIDUAL))
+
+
+def PerformOptions(config: PegInHoleConfig) -> dict:
+    """Builder options that run the policy the config names (``config.policy``,
+    one of POLICIES) inside the diagram: the shipped residual actor, or the
+    force-guided search (which acts through the region mixer: ValueError for
+    another ``mixer.mode``)."""
+    config.validate()
+    if config.policy == "force_search":
+        if config.mixer.mode != "region":
+            raise ValueError("PegInHoleConfig.policy = 'force_search' acts through the region "
+                             f"mixer (mixer.mode is {config.mixer.mode!r})")
+        return dict(force_search=True)
+    return ShippedResidual()
 
 
 def ZeroResidual():

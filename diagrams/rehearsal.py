@@ -47,7 +47,7 @@ def run_recorded(task: str, config, seed: int):
     """One seeded episode with the task's shipped policies; returns (record,
     ticks, p_WC (n x 3), wall times)."""
     spec = TASKS[task]
-    episode = TaskEpisode(task, config, **spec.perform_options())
+    episode = TaskEpisode(task, config, **spec.perform_options(config))
     rec = _Recorder(episode, config.scenario.plant_config.time_step)
     station = episode.task.stack.station
     if getattr(station, "gate", None) is not None:       # the hardware path: guarded

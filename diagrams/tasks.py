@@ -5,7 +5,8 @@ rest of the product needs to serve a task: its config type and the YAML tag
 that names it, its builder, seeded reset, record and the mapping from a
 demonstration, its ``Estimate`` type, the config fields that the shared
 ``--pose-error``/``--yaw-error`` set, the info ports that the episode runner
-reads, its shipped scenario and policies, and its display order. Adding a
+reads, its shipped scenario, the policies its scenario can name and how
+each runs, and its display order. Adding a
 primitive is one task module and one entry here; the episode runner
 (diagrams.episode), the gym environment (diagrams.gym_env), the runtime
 library (frontend.runtime) and the apps serve every entry and keep no
@@ -46,6 +47,11 @@ class InfoPort:
         return self.kind(v[0])
 
 
+def no_options(config) -> dict:
+    """The perform options of a task whose diagram holds its one policy: none."""
+    return {}
+
+
 @dataclass(frozen=True, kw_only=True)
 class TaskSpec:
     """Everything that the episode runner, the gym environment, the runtime
@@ -77,9 +83,13 @@ class TaskSpec:
     info: tuple = ()
     #: The output port of what a residual policy observes (None: it observes nothing).
     observation_port: str = None
-    #: perform_options() -> builder options with which the task runs on its
-    #: own (its shipped policies inside the diagram).
-    perform_options: Callable = dict
+    #: perform_options(config) -> builder options with which the task runs on
+    #: its own: the policies its config names (or its only ones) inside the
+    #: diagram; ValueError where the config's policy cannot run in it.
+    perform_options: Callable = no_options
+    #: The policy names the task's config may name in its ``policy`` field
+    #: (empty: the task has one policy and its config names none).
+    policies: tuple = ()
     #: default_policy() -> the policy (reset(seed), __call__(obs) -> a_l) that
     #: drives a diagram built without perform options that takes a residual.
     default_policy: Callable = None
@@ -123,7 +133,8 @@ TASKS = {
         scenario_file=SCENARIOS / "peg_in_hole.yaml",
         error_fields=("hole_xy_error", "hole_yaw_error"), info=_PEG_INFO,
         observation_port="observations",
-        perform_options=peg_in_hole.ShippedResidual, default_policy=peg_in_hole.ZeroResidual,
+        perform_options=peg_in_hole.PerformOptions, policies=peg_in_hole.POLICIES,
+        default_policy=peg_in_hole.ZeroResidual,
         order=1),
     "screw": TaskSpec(
         name="screw", config_type=screw.ScrewConfig, tag="Screw", make=screw.MakeScrew,

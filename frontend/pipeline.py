@@ -126,11 +126,16 @@ def prepare_task(task, estimate, truth=None, scenario_file=None):
     return TASKS[task].from_demonstration(config, estimate, truth)
 
 
-def perform(task, config, reset_options, seed=0, meshcat=None, record=None):
-    """Build the task's diagram, run one seeded episode; returns (record, episode)."""
+def perform(task, config, reset_options, seed=0, meshcat=None, record=None,
+            builder_options=None):
+    """Build the task's diagram with the policy its config names (``builder_options``,
+    default: TaskSpec.perform_options of ``config``), run one seeded episode;
+    returns (record, episode)."""
     from diagrams.episode import TaskEpisode, run_episode
     from diagrams.tasks import TASKS
-    episode = TaskEpisode(task, config, meshcat, **TASKS[task].perform_options())
+    if builder_options is None:
+        builder_options = TASKS[task].perform_options(config)
+    episode = TaskEpisode(task, config, meshcat, **builder_options)
     if record:
         episode.task.visualizer.StartRecording()
     result = run_episode(episode, None, seed, **reset_options)

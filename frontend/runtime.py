@@ -52,8 +52,8 @@ def RunEpisodes(task: str, config=None, seeds=(0,), workers: int = 1, *, policy=
 
     ``config``: the task's config (its shipped scenario when None);
     ``builder_options``: go to the task's builder (None: the task's
-    ``perform_options``, its shipped policies inside the diagram; ``{}``: the
-    bare diagram); ``policy`` (reset(seed), __call__(obs) -> a_l) drives a
+    ``perform_options`` of ``config``, the policies it names inside the
+    diagram; ``{}``: the bare diagram); ``policy`` (reset(seed), __call__(obs) -> a_l) drives a
     diagram that takes a residual (None: the task's ``default_policy``).
     ``workers`` > 1: across that many Ray actors (training.parallel) of the
     session ``ray``, or of a local Ray instance of ``workers`` CPUs started
@@ -65,7 +65,7 @@ def RunEpisodes(task: str, config=None, seeds=(0,), workers: int = 1, *, policy=
     if config is None:
         config = load_task_config(task)
     if builder_options is None:
-        builder_options = TASKS[task].perform_options()
+        builder_options = TASKS[task].perform_options(config)
     if workers > 1:
         if meshcat is not None or record:
             raise ValueError("workers > 1 runs episodes in other processes: no Meshcat")
@@ -189,8 +189,12 @@ class ReproduceRequest:
     ``only_label``: perform only if the classifier says this label (a
     benchmark's truth). ``truth``: task parameters in the world that lay the
     scene out (synthetic demonstrations). ``plan_only``: stop before the
-    simulation. ``record``: record the episode in Meshcat. ``graphviz``: put
-    the chosen task's diagram in the result as Graphviz text. ``hardware``: a
+    simulation. ``scenarios``: {task: scenario YAML file} (ScenarioFiles): the
+    chosen task is configured from its file there, else from its shipped
+    scenario; the file names the policy that performs it (peg-in-hole's
+    ``policy:``). ``record``: record the episode in Meshcat. ``graphviz``: put
+    the chosen task's diagram (the one that ran, or would run) in the result
+    as Graphviz text. ``hardware``: a
     diagrams.scenario.HardwareConfig: perform on the hardware station (its
     ``station`` "rehearsal": against the simulated driver in this process)."""
     demonstration: object = None
@@ -209,13 +213,15 @@ class ReproduceRequest:
     hardware: object = None
     max_gap: int | None = None
     extraction: dict | None = None
+    scenarios: dict | None = None
 
 
 @dataclass
 class ReproduceResult:
     """The outcome: the label and its probabilities, the top two, whether it
     was refused (``refusal`` says why), the task performed (``overridden``
-    when the request named it), the parameters taken from the demonstration,
+    when the request named it), the scenario file it was configured from
+    (None: its shipped one), the parameters taken from the demonstration,
     and the episode's record (None when not performed)."""
     source: str
     label: str
@@ -225,6 +231,7 @@ class ReproduceResult:
     refusal: str | None = None
     task: str | None = None
     overridden: bool = False
+    scenario: str | None = None
     parameters: dict | None = None
     extraction: dict | None = None
     success: bool | None = None
@@ -243,6 +250,8 @@ class ReproduceResult:
         """The outcome as apps.reproduce writes it."""
         out = dict(file=self.source, label=self.label, probabilities=self.probabilities,
                    task=self.task, overridden=self.overridden, parameters=self.parameters)
+        if self.scenario is not None:
+            out["scenario"] = self.scenario
         if self.extraction is not None:
             out["extraction"] = self.extraction
         out.update(success=self.success, steps=self.steps, wall_s=self.wall_s)
@@ -292,34 +301,69 @@ def Reproduce(request: ReproduceRequest, classifier=None, meshcat=None, log=None
         return result
     table_frame = request.table_frame if request.table_frame is not None else DefaultTableFrame()
     from diagrams.tasks import TASKS
+    result.scenario = (request.scenarios or {}).get(task)
+    if result.scenario is not None:
+        log(f"{task}: scenario {result.scenario}")
+    for other, path in (request.scenarios or {}).items():
+        if other != task:
+            log(f"{path}: a {other} scenario, not used ({task} is performed)")
     try:
         estimate = pipeline.task_parameters(demo, TASKS[task].parameters_label, table_frame)
         result.parameters = pipeline.parameters_as_json(estimate)
-        config, options = pipeline.prepare_task(task, estimate, request.truth)
+        config, options = pipeline.prepare_task(task, estimate, request.truth, result.scenario)
         if request.hardware is not None:
             import dataclasses
             from diagrams.hardware_station import describe_connection
             config = dataclasses.replace(config, scenario=dataclasses.replace(
                 config.scenario, hardware=request.hardware).validate())
             log(describe_connection(config.scenario))
+        builder_options = TASKS[task].perform_options(config)   # the policy the config names
     except ValueError as e:        # TaskParameterError, or parameters the task refuses
         result.error = str(e)
         result.wall_s = time.perf_counter() - t0
         return result
-    if request.graphviz:
-        result.graphviz = TASKS[task].make(config).diagram.GetGraphvizString(max_depth=1)
     if request.plan_only:
+        if request.graphviz:
+            result.graphviz = TASKS[task].make(config, **builder_options).diagram.GetGraphvizString(
+                max_depth=1)
         log(f"planned {task} (not simulated)")
         result.wall_s = time.perf_counter() - t0
         return result
     record, episode = pipeline.perform(task, config, options, request.seed, meshcat,
-                                       request.record)
+                                       request.record, builder_options=builder_options)
+    if request.graphviz:
+        result.graphviz = episode.diagram.GetGraphvizString(max_depth=1)
     result.visualizer = episode.task.visualizer
     log(f"performed {task}: {'success' if record['success'] else 'failure'} in "
         f"{record['steps']} steps, {record['wall_s']:.1f} s wall")
     result.success, result.steps, result.episode = record["success"], record["steps"], record
     result.wall_s = time.perf_counter() - t0
     return result
+
+
+def ScenarioFiles(paths) -> dict:
+    """{task: path} of scenario files for ReproduceRequest.scenarios: each file
+    names its task by its top-level tag and is loaded and validated here (its
+    policy among those the task can run, TaskSpec.perform_options). ValueError
+    naming the file for an untagged file, an unknown tag, a bad field or a
+    second file of one task."""
+    from pathlib import Path
+
+    from diagrams.tasks import TASKS, load_task_config, task_of_file
+    out = {}
+    for path in [paths] if isinstance(paths, (str, Path)) else paths or ():
+        path = str(path)
+        try:
+            task = task_of_file(path)
+            if task in out:
+                raise ValueError(f"a second {task} scenario (the first: {out[task]})")
+            TASKS[task].perform_options(load_task_config(task, path))
+        except ValueError as e:
+            message = " ".join(str(e).split())
+            raise ValueError(message if message.startswith(path) else f"{path}: {message}") \
+                from None
+        out[task] = path
+    return out
 
 
 def DemonstratedTasks() -> list:

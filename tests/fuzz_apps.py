@@ -221,7 +221,12 @@ def make_inputs(d: Path) -> Path:
                        "scn_type": "horizon: many\n", "scn_range": "pose_error: 5.0\n",
                        "scn_scene": "scenario:\n  scene: !PickPlaceScene\n    object_size: 0.5\n",
                        "scn_broken": "horizon: [1\n", "scn_history": "observation:\n  history: 0\n",
-                       "scn_spiral": "spiral:\n  pitch: -0.001\n"}.items():
+                       "scn_spiral": "spiral:\n  pitch: -0.001\n",
+                       "scn_policy": "policy: teleport\n",
+                       "scn_policy_tag": "!PegInHole\npolicy: teleport\n",
+                       "scn_policy_type": "!PegInHole\npolicy: [residual]\n",
+                       "scn_fs_constant": "!PegInHole\npolicy: force_search\nmixer:\n  mode: constant\n",
+                       "scn_peg": "!PegInHole\nhorizon: 3\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
@@ -568,6 +573,16 @@ def cases() -> list:
                           ("scn_broken", "scn_broken"), ("binary", "binary")):
         C.append(Case("run_task", T + ["--scenario", "{in}/%s.yaml" % name], culprit,
                       f"--scenario {name}"))
+    P = ["peg_in_hole", "--episodes", "1"]
+    C += [Case("run_task", P + ["--scenario", "{in}/scn_policy.yaml"], "teleport",
+               "--scenario policy unknown"),
+          Case("run_task", P + ["--scenario", "{in}/scn_policy_type.yaml"], "policy",
+               "--scenario policy a list"),
+          Case("run_task", P + ["--scenario", "{in}/scn_fs_constant.yaml"], "--scenario",
+               "--scenario force_search with the constant mixer"),
+          Case("run_task", P + ["--policy", "teleport"], "--policy", "--policy unknown"),
+          Case("run_task", T + ["--policy", "force_search"], "--policy",
+               "--policy of another task")]
     C += _unwritable("run_task", T, "--json", ".json")
     C += _unwritable("run_task", T, "--record", ".html")
     C += _unwritable("run_task", T, "--graphviz", ".dot")
@@ -625,6 +640,22 @@ def cases() -> list:
                "--calibration (the old name of --table-frame) missing"),
           Case("reproduce", ["{in}/good.csv", "--host", "no.such.host.invalid"], "--host",
                "--host unresolvable")]
+    C += [Case("reproduce", R + ["--scenario", "{in}/missing.yaml"], "--scenario", "--scenario missing"),
+          Case("reproduce", R + ["--scenario", "{in}/good.csv"], "--scenario", "--scenario a CSV"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_unknown.yaml"], "scn_unknown",
+               "--scenario of no task (untagged)"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_tag.yaml"], "scn_tag",
+               "--scenario of no task (untagged, bad scene tag)"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_broken.yaml"], "scn_broken",
+               "--scenario not YAML"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_policy_tag.yaml"], "teleport",
+               "--scenario policy unknown"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_policy_type.yaml"], "policy",
+               "--scenario policy a list"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_fs_constant.yaml"], "region mixer",
+               "--scenario force_search with the constant mixer"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_peg.yaml", "--scenario",
+                                 "{in}/scn_peg.yaml"], "second", "--scenario twice for one task")]
     C += _unwritable("reproduce", R, "--json", ".json")
     C += _unwritable("reproduce", R, "--record", ".html")
     C += [Case("demo", ["--out", "{in}/afile"], "--out", "--out is a file"),

@@ -210,11 +210,22 @@ def test_in_the_task_diagram_the_search_reads_only_the_estimate_side():
                        "step_done": ("substepper", "step_done")}
 
 
-def test_the_search_needs_the_wrench_and_tilt_observation_and_the_region_mixer():
+def test_the_builder_observes_what_the_search_reads_and_needs_the_region_mixer():
+    """A config that observes the thesis's 10-D (no wrench, no tilt) builds a search
+    diagram that observes 10 + 6 (the wrench) + 2 (the tilt) and estimates the wrench;
+    the caller's config is left as it was. The constant mixer is refused."""
     from diagrams.peg_in_hole import MakePegInHole
     from tests.test_hard_residual import tight_friction_config
-    with pytest.raises(ValueError, match="wrench and the tilt"):
-        MakePegInHole(tight_friction_config(), force_search=True)
+    config = tight_friction_config()
+    assert not (config.observation.wrench or config.observation.tilt)
+    task = MakePegInHole(config, force_search=True)
+    assert task.diagram.GetOutputPort("observations").size() == 10 + 6 + 2
+    assert task.search.GetInputPort("observations").size() == 10 + 6 + 2
+    assert task.diagram.HasSubsystemNamed("wrench_estimator")
+    assert not (config.observation.wrench or config.observation.tilt)
+    constant = dataclasses.replace(config, mixer=dataclasses.replace(config.mixer, mode="constant"))
+    with pytest.raises(ValueError, match="region mixer"):
+        MakePegInHole(constant, force_search=True)
 
 
 def test_a_seeded_tight_episode_repeats_exactly():

@@ -22,7 +22,7 @@ def test_peg_in_hole_measured_success_agrees_with_the_truth_on_a_seeded_episode(
     # Starting 10-15 mm above the block top over the hole: a short episode.
     config = dataclasses.replace(load_task_config("peg_in_hole"),
                                  initial_min=[-0.002, -0.002, 0.14], initial_max=[0.002, 0.002, 0.145])
-    episode = TaskEpisode("peg_in_hole", config, **TASKS["peg_in_hole"].perform_options())
+    episode = TaskEpisode("peg_in_hole", config, **TASKS["peg_in_hole"].perform_options(config))
     episode.reset(3)
     truth, measured = [], []
     while True:

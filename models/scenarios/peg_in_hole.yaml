@@ -1,5 +1,8 @@
 # The peg-in-hole task at the thesis geometry (diagrams.peg_in_hole.PegInHoleConfig).
 !PegInHole   # the task this file configures (diagrams.tasks.TASKS)
+# The policy that performs it (diagrams.peg_in_hole.POLICIES): the shipped
+# residual TD3 actor (models/policies/residual.pt) over the nominal region policy.
+policy: residual
 scenario:
   plant_config:
     time_step: 0.001

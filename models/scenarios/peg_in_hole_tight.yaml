@@ -6,6 +6,10 @@
 # seeds 7000-7019, docs/hard_residual.md; the command line's spiral keeps the
 # thesis geometry's).
 !PegInHole   # the task this file configures (diagrams.tasks.TASKS)
+# The policy that performs it (diagrams.peg_in_hole.POLICIES): the force-guided
+# search (force_search: below), the best policy measured in this condition
+# (docs/hard_residual.md).
+policy: force_search
 scenario:
   grasp: !FingerGrasp
     max_force: 60.0
