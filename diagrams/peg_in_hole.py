@@ -256,9 +256,8 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
         builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
         builder.Connect(residual.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
         builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
-    for name in ("observations", "reward", "success", "slipped"):
+    for name in ("observations", "reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
-    builder.ExportOutput(observer.GetOutputPort("success"), "done")
     builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")
     builder.ExportOutput(mixer.GetOutputPort("a_t"), "a_t")
     builder.ExportOutput(nominal.GetOutputPort("a_n"), "a_n")

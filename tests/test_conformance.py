@@ -202,8 +202,10 @@ CASES = {
     PegHoleObserver: (
         lambda: PegHoleObserver(RigidTransform()),
         {"X_WP_goal": RigidTransform(), "X_WP": RigidTransform(), "X_WP_true": RigidTransform()},
-        {"observations": 10, "p_HP_estimated": 3, "reward": 1, "success": 1, "slipped": 1}, {},
+        {"observations": 10, "p_HP_estimated": 3, "reward": 1, "success": 1, "done": 1,
+         "slipped": 1}, {},
         lambda s, c: (s.GetOutputPort("success").Eval(c)[0] == 1
+                      and s.GetOutputPort("done").Eval(c)[0] == 1
                       and s.GetOutputPort("reward").Eval(c)[0] == 0) or pytest.fail("peg at H")),
     BodyFramePose: (
         lambda: BodyFramePose(0, RigidTransform([0, 0, 0.1])), {"body_poses": [RigidTransform()]},

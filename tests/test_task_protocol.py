@@ -69,9 +69,8 @@ def MakeToy(config, meshcat=None):
     builder.Connect(stack.substepper.GetOutputPort("X_WC_goal"), observer.GetInputPort("X_WP_goal"))
     builder.Connect(policy.get_output_port(), stack.substepper.GetInputPort("action"))
     builder.ExportInput(policy.get_input_port(), "a_l")
-    for name in ("observations", "reward", "success", "slipped"):
+    for name in ("observations", "reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
-    builder.ExportOutput(observer.GetOutputPort("success"), "done")
     diagram, visualizer = FinishTaskDiagram(builder, stack, config.scenario, meshcat, "toy")
     return ToyDiagram(diagram=diagram, stack=stack, visualizer=visualizer, observer=observer,
                       estimate_system=observer, estimate_parameter=observer.estimate_parameter,
@@ -247,3 +246,16 @@ def test_a_declared_info_port_the_diagram_lacks_is_refused(toy, monkeypatch):
     monkeypatch.setitem(TASKS, "toy", dataclasses.replace(toy, info=(InfoPort("lambda"),)))
     with pytest.raises(ValueError, match="lambda"):
         TaskEpisode("toy", load_task_config("toy"))
+
+
+def test_every_task_reports_success_and_done_from_its_observers_ports_of_those_names():
+    """Every task diagram's ``success`` and ``done`` are two ports of one system (its
+    observer) named so: none exports one port under the other's name."""
+    for name, spec in TASKS.items():
+        diagram = spec.make(load_task_config(name)).diagram
+        where = {}
+        for port in ("success", "done"):
+            system, index = diagram.get_output_port_locator(diagram.GetOutputPort(port).get_index())
+            where[port] = (system.get_name(), system.get_output_port(index).get_name())
+        observer = where["success"][0]
+        assert where == {"success": (observer, "success"), "done": (observer, "done")}, name

@@ -46,7 +46,9 @@ class PegHoleObserver(LeafSystem):
     peg has slipped), ``success`` (1 when the peg bottom is within
     ``success_tolerance`` of the hole bottom in height and within
     ``lateral_tolerance`` of the hole axis: a peg down in the hole may rest
-    against its wall, as far off the axis as the radial clearance),
+    against its wall, as far off the axis as the radial clearance), ``done``
+    (1 once the episode is over, as every task's observer reports it; a
+    peg-in-hole episode ends on success alone, so it equals ``success``),
     ``slipped`` (1 when the peg is more than ``slip_tolerance`` from where the
     grasp model puts it)."""
 
@@ -73,6 +75,7 @@ class PegHoleObserver(LeafSystem):
         self.DeclareVectorOutputPort("reward", 1, self._CalcReward)
         self.DeclareVectorOutputPort("success", 1, self._CalcSuccess)
         self.DeclareVectorOutputPort("slipped", 1, self._CalcSlipped)
+        self.DeclareVectorOutputPort("done", 1, self._CalcSuccess)
 
     def X_WH_estimated(self, context) -> RigidTransform:
         e = context.get_numeric_parameter(self._error).get_value()
