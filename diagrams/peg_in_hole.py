@@ -104,8 +104,9 @@ POLICIES = ("residual", "force_search")
 class PegInHoleConfig:
     """The task: a scenario with a PegHoleScene, the policy that performs it
     (one of POLICIES), the nominal policy, the mixer, success tolerance (m),
-    horizon (learning steps) and the hole-estimate error drawn at reset (disk
-    radius m, yaw rad)."""
+    horizon (learning steps), the hole-estimate error drawn at reset (disk
+    radius m, yaw rad) and, with a FingerGrasp, the squeeze the fingers hold
+    the peg with throughout (N per finger, at most the grasp's max_force)."""
     scenario: Scenario = field(default_factory=lambda: Scenario(scene=PegHoleScene()))
     policy: str = "residual"
     nominal: NominalConfig = field(default_factory=NominalConfig)
@@ -117,6 +118,7 @@ class PegInHoleConfig:
     horizon: int = 60
     hole_xy_error: float = 0.0
     hole_yaw_error: float = 0.0
+    squeeze_force: float = 60.0
     # Initial peg bottom position in the true hole frame: a box (m) near the block.
     initial_min: list[float] = field(default_factory=lambda: [-0.14, -0.05, 0.005])
     initial_max: list[float] = field(default_factory=lambda: [-0.11, 0.05, 0.03])
@@ -141,6 +143,10 @@ class PegInHoleConfig:
         require(self, 0 <= self.hole_xy_error <= 0.05, "hole_xy_error", "must be in [0, 0.05] m")
         require(self, 0 <= self.hole_yaw_error <= np.pi, "hole_yaw_error",
                 "must be in [0, pi] rad")
+        from diagrams.scenario import FingerGrasp
+        if isinstance(self.scenario.grasp, FingerGrasp):
+            require(self, 0 < self.squeeze_force <= self.scenario.grasp.max_force, "squeeze_force",
+                    "must be in (0, FingerGrasp.max_force] N")
         if len(self.initial_min) != 3 or len(self.initial_max) != 3 or \
                 any(lo > hi for lo, hi in zip(self.initial_min, self.initial_max)):
             raise ValueError("PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)")
@@ -232,7 +238,7 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     builder.Connect(mixer.GetOutputPort("a_t"), substepper.GetInputPort("action"))
     if stack.station.has_fingers:       # the peg held by friction: squeeze throughout
         squeeze = builder.AddNamedSystem("gripper_squeeze", ConstantVectorSource(
-            [0.0, config.scenario.grasp.max_force]))
+            [0.0, config.squeeze_force]))
         builder.Connect(squeeze.get_output_port(), station.GetInputPort("gripper_command"))
     residual = search = None
     if force_search:

@@ -40,7 +40,7 @@ class ScrewConfig:
     pose_error: float = 0.0
     yaw_error: float = 0.0
     target_turns: float | None = None
-    grasp_force: float = 40.0
+    squeeze_force: float = 40.0
     seat_tolerance: float = 0.02       # rad of the joint from the target
     policy: ScrewTuning = field(default_factory=ScrewTuning)
 
@@ -60,7 +60,7 @@ class ScrewConfig:
         need(0 <= self.yaw_error <= math.radians(30), "yaw_error", "must be in [0, 30 deg] rad")
         need(self.target_turns is None or 0 < self.target_turns <= self.scene.thread_turns,
              "target_turns", f"must be in (0, {self.scene.thread_turns}] (the thread) or null")
-        need(0 < self.grasp_force <= self.scenario.grasp.max_force, "grasp_force",
+        need(0 < self.squeeze_force <= self.scenario.grasp.max_force, "squeeze_force",
              "must be in (0, FingerGrasp.max_force] N")
         need(self.seat_tolerance > 0, "seat_tolerance", "must be positive (rad)")
         return self
@@ -102,7 +102,7 @@ def MakeScrew(config: ScrewConfig, meshcat=None) -> ScrewDiagram:
     target_z = None if config.target_turns is not None else scene.washer_thickness + scene.nut_height
     joint7 = controller.controller_plant().GetJointByName("panda_joint7")
     policy = builder.AddNamedSystem("screw_policy", ScrewPolicy(
-        across_flats=scene.across_flats, pitch=scene.pitch, grasp_force=config.grasp_force,
+        across_flats=scene.across_flats, pitch=scene.pitch, grasp_force=config.squeeze_force,
         target_turns=config.target_turns, seat_top_z=target_z,
         q7_limits=(joint7.position_lower_limits()[0], joint7.position_upper_limits()[0]),
         period=config.scenario.plant_config.time_step, tuning=config.policy))

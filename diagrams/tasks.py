@@ -93,6 +93,9 @@ class TaskSpec:
     #: default_policy() -> the policy (reset(seed), __call__(obs) -> a_l) that
     #: drives a diagram built without perform options that takes a residual.
     default_policy: Callable = None
+    #: (old key, new key) of the config's renamed top-level fields: a scenario file
+    #: that still uses an old key is refused, naming the new one.
+    renamed: tuple = ()
     #: The classifier label whose task parameters a demonstration gives it.
     parameters: str = None
     #: Where the task comes in listings and demonstrations (lowest first); it
@@ -140,7 +143,8 @@ TASKS = {
         name="screw", config_type=screw.ScrewConfig, tag="Screw", make=screw.MakeScrew,
         reset=screw.ResetScrew, record=screw.ScrewRecord,
         from_demonstration=screw.FromDemonstration, estimate_type=screw.ScrewEstimate,
-        scenario_file=SCENARIOS / "screw.yaml", info=_SCREW_INFO, order=2),
+        scenario_file=SCENARIOS / "screw.yaml", info=_SCREW_INFO,
+        renamed=(("grasp_force", "squeeze_force"),), order=2),
 }
 
 
@@ -150,10 +154,9 @@ def ordered(tasks=None) -> list:
     return sorted(names, key=lambda t: (TASKS[t].order, t))
 
 
-def file_tag(path=None, data=None):
-    """The tag at the top of a YAML file or text (``PegInHole`` for a file that
-    starts ``!PegInHole``), or None for an untagged one; ValueError naming the
-    file for YAML that does not parse."""
+def _top_node(path=None, data=None):
+    """The top node of a YAML file or text (None for an empty one); ValueError
+    naming the file for YAML that does not parse."""
     import yaml
 
     from d2a_io.yaml_check import checked_yaml_text
@@ -161,12 +164,33 @@ def file_tag(path=None, data=None):
     # a regular file within the size limit, nesting bounded: checked before yaml reads it
     text = checked_yaml_text(None if data is not None else path, data, str(where))
     try:
-        node = yaml.compose(text)
+        return yaml.compose(text)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
         raise ValueError(f"{where}: {' '.join(str(e).split())}") from None
+
+
+def file_tag(path=None, data=None):
+    """The tag at the top of a YAML file or text (``PegInHole`` for a file that
+    starts ``!PegInHole``), or None for an untagged one; ValueError naming the
+    file for YAML that does not parse."""
+    node = _top_node(path, data)
     if node is None or not node.tag.startswith("!"):
         return None
     return node.tag[1:]
+
+
+def check_renamed_keys(task: str, path=None, data=None) -> None:
+    """Refuse a scenario file or text of ``task`` that uses a top-level key the
+    task has renamed (TaskSpec.renamed), naming the new key (ValueError)."""
+    import yaml
+    renamed = dict(TASKS[task].renamed)
+    node = _top_node(path, data) if renamed else None
+    if not isinstance(node, yaml.MappingNode):
+        return
+    for key, _ in node.value:
+        if isinstance(key, yaml.ScalarNode) and key.value in renamed:
+            raise ValueError(f"{path or 'YAML'}: {key.value} is now {renamed[key.value]} "
+                             f"(rename the key; {TASKS[task].config_type.__name__})")
 
 
 def task_of_file(path) -> str:
@@ -196,5 +220,6 @@ def load_task_config(task: str, path=None, data=None):
     tag = file_tag(path, data)
     if tag is not None and tag != spec.tag:
         raise ValueError(f"{path or 'YAML'}: a !{tag} scenario, not a {task} one (!{spec.tag})")
+    check_renamed_keys(task, path, data)
     config = load_yaml(spec.config_type, path=path if data is None else None, data=data)
     return config.validate()

@@ -226,7 +226,10 @@ def make_inputs(d: Path) -> Path:
                        "scn_policy_tag": "!PegInHole\npolicy: teleport\n",
                        "scn_policy_type": "!PegInHole\npolicy: [residual]\n",
                        "scn_fs_constant": "!PegInHole\npolicy: force_search\nmixer:\n  mode: constant\n",
-                       "scn_peg": "!PegInHole\nhorizon: 3\n"}.items():
+                       "scn_peg": "!PegInHole\nhorizon: 3\n",
+                       "scn_old_squeeze": "!Screw\ngrasp_force: 30.0\n",
+                       "scn_squeeze": "!PegInHole\nscenario:\n  grasp: !FingerGrasp {}\n"
+                                      "squeeze_force: 80.0\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
@@ -581,6 +584,10 @@ def cases() -> list:
           Case("run_task", P + ["--scenario", "{in}/scn_fs_constant.yaml"], "--scenario",
                "--scenario force_search with the constant mixer"),
           Case("run_task", P + ["--policy", "teleport"], "--policy", "--policy unknown"),
+          Case("run_task", ["screw", "--scenario", "{in}/scn_old_squeeze.yaml"], "squeeze_force",
+               "--scenario the old key grasp_force"),
+          Case("run_task", P + ["--scenario", "{in}/scn_squeeze.yaml"], "squeeze_force",
+               "--scenario squeeze_force above the fingers' max_force"),
           Case("run_task", T + ["--policy", "force_search"], "--policy",
                "--policy of another task")]
     C += _unwritable("run_task", T, "--json", ".json")

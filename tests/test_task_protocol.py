@@ -259,3 +259,31 @@ def test_every_task_reports_success_and_done_from_its_observers_ports_of_those_n
             where[port] = (system.get_name(), system.get_output_port(index).get_name())
         observer = where["success"][0]
         assert where == {"success": (observer, "success"), "done": (observer, "done")}, name
+
+
+def test_every_task_names_its_squeeze_squeeze_force_and_refuses_the_old_key(tmp_path, capsys):
+    """One name for the force (N per finger) the fingers squeeze with: pick-and-place and
+    the screw's configs say squeeze_force, and so does peg-in-hole's (held by friction);
+    the screw's old key grasp_force is refused, naming the new one."""
+    from apps import run_task
+    for name, spec in TASKS.items():
+        assert isinstance(getattr(spec.config_type(), "squeeze_force"), float), name
+    old = tmp_path / "old.yaml"
+    old.write_text("!Screw\ngrasp_force: 30.0\n")
+    with pytest.raises(ValueError, match="grasp_force is now squeeze_force"):
+        load_task_config("screw", old)
+    assert run_task.main(["screw", "--scenario", str(old), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "squeeze_force" in err[0] and str(old) in err[0]
+
+
+def test_the_peg_squeeze_force_is_the_gripper_command_and_at_most_the_fingers_limit():
+    from diagrams.peg_in_hole import MakePegInHole
+    tight = load_task_config("peg_in_hole", SCENARIOS / "peg_in_hole_tight.yaml")
+    assert tight.squeeze_force == tight.scenario.grasp.max_force == 60.0   # as shipped
+    task = MakePegInHole(dataclasses.replace(tight, squeeze_force=45.0))
+    squeeze = task.diagram.GetSubsystemByName("gripper_squeeze")
+    context = squeeze.CreateDefaultContext()
+    np.testing.assert_array_equal(squeeze.get_output_port().Eval(context), [0.0, 45.0])
+    with pytest.raises(ValueError, match="squeeze_force"):
+        dataclasses.replace(tight, squeeze_force=61.0).validate()

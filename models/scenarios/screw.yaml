@@ -20,4 +20,4 @@ scenario:
 horizon: 400
 pose_error: 0.0
 yaw_error: 0.0
-grasp_force: 40.0
+squeeze_force: 40.0
