@@ -664,6 +664,15 @@ def cases() -> list:
           Case("reproduce", R + ["--scenario", "{in}/scn_peg.yaml", "--scenario",
                                  "{in}/scn_peg.yaml"], "second", "--scenario twice for one task")]
     C += _unwritable("reproduce", R, "--json", ".json")
+    C += _unwritable("reproduce", R, "--graphviz", ".dot")
+    # the hardware path's flags (apps.common.add_hardware_arguments), in both task runners
+    for app, argv in (("run_task", T), ("reproduce", R)):
+        C += [Case(app, argv + ["--dry-run"], "--dry-run", "--dry-run without --hardware"),
+              Case(app, argv + ["--lcm-url", "memq://"], "--lcm-url", "--lcm-url without --hardware"),
+              Case(app, argv + ["--hardware", "--lcm-url", "http://x"], "--lcm-url",
+                   "--lcm-url not an LCM URL"),
+              Case(app, argv + ["--hardware", "--lcm-url", "udpm://239.255.76.67:7667?ttl=0"],
+                   "--lcm-url", "--lcm-url a driver in another process")]
     C += _unwritable("reproduce", R, "--record", ".html")
     C += [Case("demo", ["--out", "{in}/afile"], "--out", "--out is a file"),
           Case("demo", ["--out", "/proc/d2a/demo"], "--out", "--out in /proc"),
