@@ -11,7 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.kinematics import SolvePoseIK
-from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig
+from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig, searching
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
@@ -92,12 +92,23 @@ class SpiralConfig:
     lift: float = 0.0
 
 
+#: The policies a peg-in-hole scenario can name (PegInHoleConfig.policy), each
+#: run inside the diagram when the task is performed (PerformOptions):
+#: ``residual`` the shipped residual TD3 actor (models/policies/residual.pt) over
+#: the nominal region policy, ``force_search`` the force-guided search
+#: (diagrams.peg_force_search, the config's ``force_search:``).
+POLICIES = ("residual", "force_search")
+
+
 @dataclass
 class PegInHoleConfig:
-    """The task: a scenario with a PegHoleScene, the nominal policy, the
-    mixer, success tolerance (m), horizon (learning steps) and the
-    hole-estimate error drawn at reset (disk radius m, yaw rad)."""
+    """The task: a scenario with a PegHoleScene, the policy that performs it
+    (one of POLICIES), the nominal policy, the mixer, success tolerance (m),
+    horizon (learning steps), the hole-estimate error drawn at reset (disk
+    radius m, yaw rad) and, with a FingerGrasp, the squeeze the fingers hold
+    the peg with throughout (N per finger, at most the grasp's max_force)."""
     scenario: Scenario = field(default_factory=lambda: Scenario(scene=PegHoleScene()))
+    policy: str = "residual"
     nominal: NominalConfig = field(default_factory=NominalConfig)
     mixer: MixerConfig = field(default_factory=MixerConfig)
     spiral: SpiralConfig = field(default_factory=SpiralConfig)
@@ -107,6 +118,7 @@ class PegInHoleConfig:
     horizon: int = 60
     hole_xy_error: float = 0.0
     hole_yaw_error: float = 0.0
+    squeeze_force: float = 60.0
     # Initial peg bottom position in the true hole frame: a box (m) near the block.
     initial_min: list[float] = field(default_factory=lambda: [-0.14, -0.05, 0.005])
     initial_max: list[float] = field(default_factory=lambda: [-0.11, 0.05, 0.03])
@@ -117,6 +129,7 @@ class PegInHoleConfig:
 
     def validate(self) -> "PegInHoleConfig":
         check_scenario(self, PegHoleScene)
+        require(self, self.policy in POLICIES, "policy", f"must be one of {', '.join(POLICIES)}")
         self.observation.validate()
         self.force_search.validate()
         s = self.spiral
@@ -130,6 +143,10 @@ class PegInHoleConfig:
         require(self, 0 <= self.hole_xy_error <= 0.05, "hole_xy_error", "must be in [0, 0.05] m")
         require(self, 0 <= self.hole_yaw_error <= np.pi, "hole_yaw_error",
                 "must be in [0, pi] rad")
+        from diagrams.scenario import FingerGrasp
+        if isinstance(self.scenario.grasp, FingerGrasp):
+            require(self, 0 < self.squeeze_force <= self.scenario.grasp.max_force, "squeeze_force",
+                    "must be in (0, FingerGrasp.max_force] N")
         if len(self.initial_min) != 3 or len(self.initial_max) != 3 or \
                 any(lo > hi for lo, hi in zip(self.initial_min, self.initial_max)):
             raise ValueError("PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)")
@@ -173,8 +190,10 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     ``lambda``, ``a_n``, ``a_t``, ``region``, ``step_done``, ``step_count``,
     ``contact_results``, ``panda_state``, ``tau``. One learning step is one
     sub-stepper plan. With ``force_search`` the force-guided search
-    (diagrams.peg_force_search) computes a_l inside the diagram instead."""
-    config = dataclasses.replace(config).validate()
+    (diagrams.peg_force_search) computes a_l inside the diagram instead; the
+    diagram then observes what the search reads, the wrench and the tilt
+    (``observations`` of 18), whatever ``config.observation`` says."""
+    config = (searching(config) if force_search else dataclasses.replace(config)).validate()
     scene = config.scene
     builder = DiagramBuilder()
     stack = AddCompliantStack(builder, config.scenario)
@@ -219,7 +238,7 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     builder.Connect(mixer.GetOutputPort("a_t"), substepper.GetInputPort("action"))
     if stack.station.has_fingers:       # the peg held by friction: squeeze throughout
         squeeze = builder.AddNamedSystem("gripper_squeeze", ConstantVectorSource(
-            [0.0, config.scenario.grasp.max_force]))
+            [0.0, config.squeeze_force]))
         builder.Connect(squeeze.get_output_port(), station.GetInputPort("gripper_command"))
     residual = search = None
     if force_search:
@@ -243,9 +262,8 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
         builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
         builder.Connect(residual.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
         builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
-    for name in ("observations", "reward", "success", "slipped"):
+    for name in ("observations", "reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
-    builder.ExportOutput(observer.GetOutputPort("success"), "done")
     builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")
     builder.ExportOutput(mixer.GetOutputPort("a_t"), "a_t")
     builder.ExportOutput(nominal.GetOutputPort("a_n"), "a_n")
@@ -314,6 +332,20 @@ def ShippedResidual() -> dict:
     """Builder options that run the shipped residual TD3 actor inside the diagram."""
     from models.residual_actor import load_actor
     return dict(residual_actor=load_actor(SHIPPED_RESIDUAL))
+
+
+def PerformOptions(config: PegInHoleConfig) -> dict:
+    """Builder options that run the policy the config names (``config.policy``,
+    one of POLICIES) inside the diagram: the shipped residual actor, or the
+    force-guided search (which acts through the region mixer: ValueError for
+    another ``mixer.mode``)."""
+    config.validate()
+    if config.policy == "force_search":
+        if config.mixer.mode != "region":
+            raise ValueError("PegInHoleConfig.policy = 'force_search' acts through the region "
+                             f"mixer (mixer.mode is {config.mixer.mode!r})")
+        return dict(force_search=True)
+    return ShippedResidual()
 
 
 def ZeroResidual():

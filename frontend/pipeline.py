@@ -74,7 +74,7 @@ class Classification:
 def load_classifier(model_file=None, progress=None):
     """The calibrated default model (trained at first use from the seeded
     synthetic set, its temperature cached), or a model file, calibrated."""
-    from classification.calibration import calibrated_model_file, default_calibrated_model
+    from classification.probability_calibration import calibrated_model_file, default_calibrated_model
     if model_file is not None:
         return calibrated_model_file(model_file)[0]
     return default_calibrated_model("minirocket", seed=0, progress=progress)[0]
@@ -126,11 +126,16 @@ def prepare_task(task, estimate, truth=None, scenario_file=None):
     return TASKS[task].from_demonstration(config, estimate, truth)
 
 
-def perform(task, config, reset_options, seed=0, meshcat=None, record=None):
-    """Build the task's diagram, run one seeded episode; returns (record, episode)."""
+def perform(task, config, reset_options, seed=0, meshcat=None, record=None,
+            builder_options=None):
+    """Build the task's diagram with the policy its config names (``builder_options``,
+    default: TaskSpec.perform_options of ``config``), run one seeded episode;
+    returns (record, episode)."""
     from diagrams.episode import TaskEpisode, run_episode
     from diagrams.tasks import TASKS
-    episode = TaskEpisode(task, config, meshcat, **TASKS[task].perform_options())
+    if builder_options is None:
+        builder_options = TASKS[task].perform_options(config)
+    episode = TaskEpisode(task, config, meshcat, **builder_options)
     if record:
         episode.task.visualizer.StartRecording()
     result = run_episode(episode, None, seed, **reset_options)

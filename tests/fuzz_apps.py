@@ -221,7 +221,15 @@ def make_inputs(d: Path) -> Path:
                        "scn_type": "horizon: many\n", "scn_range": "pose_error: 5.0\n",
                        "scn_scene": "scenario:\n  scene: !PickPlaceScene\n    object_size: 0.5\n",
                        "scn_broken": "horizon: [1\n", "scn_history": "observation:\n  history: 0\n",
-                       "scn_spiral": "spiral:\n  pitch: -0.001\n"}.items():
+                       "scn_spiral": "spiral:\n  pitch: -0.001\n",
+                       "scn_policy": "policy: teleport\n",
+                       "scn_policy_tag": "!PegInHole\npolicy: teleport\n",
+                       "scn_policy_type": "!PegInHole\npolicy: [residual]\n",
+                       "scn_fs_constant": "!PegInHole\npolicy: force_search\nmixer:\n  mode: constant\n",
+                       "scn_peg": "!PegInHole\nhorizon: 3\n",
+                       "scn_old_squeeze": "!Screw\ngrasp_force: 30.0\n",
+                       "scn_squeeze": "!PegInHole\nscenario:\n  grasp: !FingerGrasp {}\n"
+                                      "squeeze_force: 80.0\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
@@ -568,6 +576,20 @@ def cases() -> list:
                           ("scn_broken", "scn_broken"), ("binary", "binary")):
         C.append(Case("run_task", T + ["--scenario", "{in}/%s.yaml" % name], culprit,
                       f"--scenario {name}"))
+    P = ["peg_in_hole", "--episodes", "1"]
+    C += [Case("run_task", P + ["--scenario", "{in}/scn_policy.yaml"], "teleport",
+               "--scenario policy unknown"),
+          Case("run_task", P + ["--scenario", "{in}/scn_policy_type.yaml"], "policy",
+               "--scenario policy a list"),
+          Case("run_task", P + ["--scenario", "{in}/scn_fs_constant.yaml"], "--scenario",
+               "--scenario force_search with the constant mixer"),
+          Case("run_task", P + ["--policy", "teleport"], "--policy", "--policy unknown"),
+          Case("run_task", ["screw", "--scenario", "{in}/scn_old_squeeze.yaml"], "squeeze_force",
+               "--scenario the old key grasp_force"),
+          Case("run_task", P + ["--scenario", "{in}/scn_squeeze.yaml"], "squeeze_force",
+               "--scenario squeeze_force above the fingers' max_force"),
+          Case("run_task", T + ["--policy", "force_search"], "--policy",
+               "--policy of another task")]
     C += _unwritable("run_task", T, "--json", ".json")
     C += _unwritable("run_task", T, "--record", ".html")
     C += _unwritable("run_task", T, "--graphviz", ".dot")
@@ -625,7 +647,32 @@ def cases() -> list:
                "--calibration (the old name of --table-frame) missing"),
           Case("reproduce", ["{in}/good.csv", "--host", "no.such.host.invalid"], "--host",
                "--host unresolvable")]
+    C += [Case("reproduce", R + ["--scenario", "{in}/missing.yaml"], "--scenario", "--scenario missing"),
+          Case("reproduce", R + ["--scenario", "{in}/good.csv"], "--scenario", "--scenario a CSV"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_unknown.yaml"], "scn_unknown",
+               "--scenario of no task (untagged)"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_tag.yaml"], "scn_tag",
+               "--scenario of no task (untagged, bad scene tag)"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_broken.yaml"], "scn_broken",
+               "--scenario not YAML"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_policy_tag.yaml"], "teleport",
+               "--scenario policy unknown"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_policy_type.yaml"], "policy",
+               "--scenario policy a list"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_fs_constant.yaml"], "region mixer",
+               "--scenario force_search with the constant mixer"),
+          Case("reproduce", R + ["--scenario", "{in}/scn_peg.yaml", "--scenario",
+                                 "{in}/scn_peg.yaml"], "second", "--scenario twice for one task")]
     C += _unwritable("reproduce", R, "--json", ".json")
+    C += _unwritable("reproduce", R, "--graphviz", ".dot")
+    # the hardware path's flags (apps.common.add_hardware_arguments), in both task runners
+    for app, argv in (("run_task", T), ("reproduce", R)):
+        C += [Case(app, argv + ["--dry-run"], "--dry-run", "--dry-run without --hardware"),
+              Case(app, argv + ["--lcm-url", "memq://"], "--lcm-url", "--lcm-url without --hardware"),
+              Case(app, argv + ["--hardware", "--lcm-url", "http://x"], "--lcm-url",
+                   "--lcm-url not an LCM URL"),
+              Case(app, argv + ["--hardware", "--lcm-url", "udpm://239.255.76.67:7667?ttl=0"],
+                   "--lcm-url", "--lcm-url a driver in another process")]
     C += _unwritable("reproduce", R, "--record", ".html")
     C += [Case("demo", ["--out", "{in}/afile"], "--out", "--out is a file"),
           Case("demo", ["--out", "/proc/d2a/demo"], "--out", "--out in /proc"),
