@@ -9,7 +9,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
-from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig
+from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
 from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.pick_place import PickPlaceScene, X_WParking
@@ -45,6 +45,8 @@ class PickAndPlaceConfig:
     stacked_probability: float = 0.5
     approach_height: float = 0.08
     squeeze_force: float = 40.0
+    close_time: float = 0.3
+    release_time: float = 0.2
 
     @property
     def scene(self) -> PickPlaceScene:
@@ -71,6 +73,9 @@ class PickAndPlaceConfig:
         need(self.approach_height > 0, "approach_height", "must be positive (m)")
         need(0 < self.squeeze_force <= self.scenario.grasp.max_force, "squeeze_force",
              "must be in (0, FingerGrasp.max_force] N")
+        need(self.close_time > 0, "close_time", "must be positive (s)")
+        need(self.release_time > 0, "release_time", "must be positive (s)")
+        check_motion_limits(type(self).__name__, self.scenario)
         return self
 
 
@@ -115,7 +120,8 @@ def MakePickAndPlace(config: PickAndPlaceConfig, meshcat=None) -> PickAndPlaceDi
     reference_yaw = home_yaw + config.scenario.robot.q0[6]
     policy = builder.AddNamedSystem("pick_place_policy", PickPlacePolicy(
         reference_yaw=reference_yaw, approach_height=config.approach_height,
-        squeeze_force=config.squeeze_force, time_step=config.scenario.plant_config.time_step))
+        squeeze_force=config.squeeze_force, close_time=config.close_time,
+        release_time=config.release_time, time_step=config.scenario.plant_config.time_step))
     observer = builder.AddNamedSystem("observer", PickPlaceObserver(
         int(scene.object_body.index()), [int(b.index()) for b in scene.fixtures],
         object_size=config.scene.object_size))

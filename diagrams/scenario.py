@@ -8,6 +8,7 @@ sub-stepper, and Drake's ``SimulatorConfig`` (as ``hardware_sim.py``'s Scenario
 does), applied to every episode's Simulator. No postponed annotations here: yaml_load_typed needs real types.
 """
 
+import math
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -83,13 +84,48 @@ class ControllerConfig:
 @dataclass
 class SubstepperConfig:
     """The trajectory sub-stepper: clip per learning step (m, rad), sub-set-
-    points per mm, ticks each, settle ticks, continue threshold (m)."""
+    points per mm, ticks each, settle ticks, continue threshold (m); sub-set-
+    points per degree of rotation (0: substeps_per_mm, a degree counts as a
+    mm) and the ticks of the cosine speed ramps at each end of a step (0: the
+    thesis's sub-set-points, held ``ticks_per_substep`` each)."""
     substeps_per_mm: float = 10.0
     ticks_per_substep: int = 1
     settle_ticks: int = 30
     continue_threshold: float = 0.003
     max_translation: float = 0.010
     max_rotation: float = 0.06283185307179587      # pi / 50
+    substeps_per_degree: float = 0.0
+    ramp_ticks: int = 0
+
+    def set_point_speeds(self, time_step: float):
+        """The set-point's cruise speeds: translation (m/s) and rotation (rad/s)."""
+        per_degree = self.substeps_per_degree or self.substeps_per_mm
+        tick = self.ticks_per_substep * time_step
+        return 1e-3 / (self.substeps_per_mm * tick), math.radians(1.0) / (per_degree * tick)
+
+
+def check_motion_limits(owner: str, scenario: "Scenario") -> None:
+    """The sub-stepper's set-point within the Panda's datasheet Cartesian limits
+    (models.panda): its cruise speeds, and with speed ramps their peak
+    accelerations, pi / 2 x speed / ramp; ValueError naming the field otherwise."""
+    from models import panda
+    s, dt = scenario.substepper, scenario.plant_config.time_step
+    v, w = s.set_point_speeds(dt)
+    for name, value, limit, unit in (
+            ("substeps_per_mm", v, panda.CARTESIAN_TRANSLATION_SPEED_LIMIT, "m/s"),
+            ("substeps_per_degree", w, panda.CARTESIAN_ROTATION_SPEED_LIMIT, "rad/s")):
+        if value > limit + 1e-9:
+            raise ValueError(f"{owner}.scenario.substepper.{name}: the set-point moves at "
+                             f"{value:.3g} {unit}, above the Panda's {limit:g} {unit} (datasheet)")
+    if s.ramp_ticks > 0:
+        ramp = s.ramp_ticks * dt
+        for value, limit, unit in (
+                (v, panda.CARTESIAN_TRANSLATION_ACCELERATION_LIMIT, "m/s^2"),
+                (w, panda.CARTESIAN_ROTATION_ACCELERATION_LIMIT, "rad/s^2")):
+            if 0.5 * math.pi * value / ramp > limit + 1e-9:
+                raise ValueError(f"{owner}.scenario.substepper.ramp_ticks = {s.ramp_ticks}: the "
+                                 f"set-point accelerates at {0.5 * math.pi * value / ramp:.3g} "
+                                 f"{unit}, above the Panda's {limit:g} {unit} (datasheet)")
 
 
 @dataclass
@@ -180,8 +216,12 @@ class Scenario:
                                    ("ticks_per_substep", limits.TICKS_PER_SUBSTEP, True),
                                    ("settle_ticks", limits.SETTLE_TICKS, True),
                                    ("continue_threshold", limits.CONTINUE_THRESHOLD, False),
-                                   ("max_translation", limits.MAX_TRANSLATION, False)):
+                                   ("max_translation", limits.MAX_TRANSLATION, False),
+                                   ("ramp_ticks", limits.SETTLE_TICKS, True)):
             limits.check("Scenario.substepper", name, getattr(s, name), lim, integer=integer)
+        if s.substeps_per_degree:
+            limits.check("Scenario.substepper", "substeps_per_degree", s.substeps_per_degree,
+                         limits.SUBSTEPS_PER_MM)
         if type(self.scene) not in SCENES:
             raise ValueError(f"Scenario.scene: {type(self.scene).__name__} is not a registered scene")
         self.scene.validate()

@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
-from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig
+from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
 from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.nut_bolt import GetNutAngle, NutBoltScene, SetNutAngle
@@ -18,14 +18,21 @@ from systems.screw.screw_policy import ScrewPolicy, ScrewTuning
 
 
 def _default_scenario():
-    # Turning needs a larger rotation clip than peg-in-hole's pi/50: 30
-    # degrees a learning step (systems/screw/screw_policy.py). Each step starts
-    # from the measured pose (continue_threshold 0): the policy's actions are
-    # displacements from it, and a step continued from the last goal while the
-    # nut resists would add the hand's lag to the goal step after step (the
-    # yaw goal ran 1.5 rad ahead at the seat, docs/screw.md).
+    # Turning needs a larger rotation clip than peg-in-hole's pi/50: 150
+    # degrees a learning step (below 180: the sub-stepper slerps the shortest
+    # way; systems/screw/screw_policy.py), near the seat the policy's own 30.
+    # Speeds within the Panda's datasheet (diagrams.scenario.check_motion_limits):
+    # 2.5 sub-set-points per mm (0.4 m/s), 7.5 per degree (2.33 rad/s, under
+    # the 2.5 rad/s Cartesian and joint 7's 2.61 rad/s), 150-tick speed ramps
+    # (2.6 m/s^2, 24.4 rad/s^2 at most). Each step starts from the measured pose
+    # (continue_threshold 0): the policy's actions are displacements from it,
+    # and a step continued from the last goal while the nut resists would add
+    # the hand's lag to the goal step after step (the yaw goal ran 1.5 rad ahead
+    # at the seat, docs/screw.md).
     return Scenario(scene=NutBoltScene(), grasp=FingerGrasp(),
-                    substepper=SubstepperConfig(max_rotation=math.pi / 6,
+                    substepper=SubstepperConfig(substeps_per_mm=2.5, substeps_per_degree=7.5,
+                                                ramp_ticks=150, max_translation=0.4,
+                                                max_rotation=math.radians(150),
                                                 continue_threshold=0.0))
 
 
@@ -63,6 +70,7 @@ class ScrewConfig:
         need(0 < self.grasp_force <= self.scenario.grasp.max_force, "grasp_force",
              "must be in (0, FingerGrasp.max_force] N")
         need(self.seat_tolerance > 0, "seat_tolerance", "must be positive (rad)")
+        check_motion_limits(type(self).__name__, self.scenario)
         return self
 
 

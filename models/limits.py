@@ -65,7 +65,7 @@ SUBSTEPS_PER_MM = Limit(0.1, 1000.0, "1/mm", "1000 set-points per mm are 10 000 
                                             "10 simulated seconds per step at 1 ms a tick")
 TICKS_PER_SUBSTEP = Limit(1, 1000, "", "ticks of the 1 kHz loop per set-point (1 s)")
 SETTLE_TICKS = Limit(0, 10000, "", "ticks to settle after a step (10 s at 1 kHz)")
-MAX_TRANSLATION = Limit(1e-4, 0.1, "m", "a learning step's clip, 0.1 mm to 10 cm")
+MAX_TRANSLATION = Limit(1e-4, 1.0, "m", "a learning step's clip, 0.1 mm to a transport across the Panda's workspace in one move (1 m)")
 CONTINUE_THRESHOLD = Limit(0.0, 1.0, "m", "tracking error under which the sub-stepper goes on "
                                           "from its last goal; 1 m (beyond any error): always")
 HORIZON = Limit(1, 100000, "", "learning steps per episode (a day of simulation at most)")

@@ -29,6 +29,18 @@ ARM_VELOCITY_LIMITS = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
 ARM_POSITION_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 ARM_POSITION_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 ARM_TORQUE_RATE_LIMIT = 1000.0
+# The rest of the datasheet's motion limits (libfranka's kMaxJointAcceleration,
+# kMaxJointJerk, kMaxTranslationalVelocity ... in rate_limiting.h): joint
+# acceleration (rad/s^2) and jerk (rad/s^3); the hand's Cartesian translation
+# speed (m/s), acceleration (m/s^2), and rotation speed (rad/s), acceleration
+# (rad/s^2). The tasks' motion (the sub-stepper's set-point speeds) is checked
+# against these (diagrams.scenario.check_motion_limits).
+ARM_ACCELERATION_LIMITS = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])
+ARM_JERK_LIMITS = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])
+CARTESIAN_TRANSLATION_SPEED_LIMIT = 1.7
+CARTESIAN_TRANSLATION_ACCELERATION_LIMIT = 13.0
+CARTESIAN_ROTATION_SPEED_LIMIT = 2.5
+CARTESIAN_ROTATION_ACCELERATION_LIMIT = 25.0
 FINGER_JOINTS = ("panda_finger_joint1", "panda_finger_joint2")
 # The fingers' rubber tips (panda.urdf): the finger joints' origin along the
 # hand's z (m), the tip box's centre in each finger's frame and its size (m).

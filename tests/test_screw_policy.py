@@ -12,7 +12,17 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from systems.screw.screw_policy import (APPROACH, CLOSE, DESCEND, DONE, INIT, OPEN, RETREAT,
-                                        TURN, TURN_BACK, ScrewPolicy, choose_grasp_yaw)
+                                        TURN, TURN_BACK, ScrewPolicy as _ScrewPolicy,
+                                        choose_grasp_yaw)
+
+#: The tuning the hand derivations below use (the first version's; the shipped
+#: cycle-time tuning's aiming, seat zone and q7 share are tested on their own).
+HAND = dict(open_width=0.05, turn_chunk=math.radians(240), close_time=0.3, open_time=0.2,
+            stall_time=1.0, release_time=0.4, aim_margin=None, seat_zone=0.0, q7_share=1.0)
+
+
+def ScrewPolicy(**kwargs):
+    return _ScrewPolicy(**{**HAND, **kwargs})
 
 Q7_LOW, Q7_HIGH = -2.7973, 2.7973
 CHUNK = math.radians(240)
@@ -395,3 +405,43 @@ def test_the_follow_down_stops_at_the_seat():
     # the seat's grasp height, 0.25 mm down, not 1.25 mm.
     d.tick(grasp, YAW_1 - math.pi, 0.0301, -YAW_1 + math.pi)
     np.testing.assert_allclose(d.action(grasp, YAW_1 - math.pi)[2], -0.00025, atol=1e-12)
+
+
+def test_a_regrasp_aims_only_as_far_back_as_the_rest_needs():
+    # From yaw 0, q7 0: the lowest grasp is YAW_1 at q7 = -YAW_1 = -2.7180. With
+    # 2.0 rad still needed below Q7_HIGH = 2.7973, the highest grasp that leaves
+    # it is floor((2.7973 - 2.0 + 2.7180) / (pi/3)) = 3 sixths higher:
+    # q7 = -2.7180 + pi = 0.4236 (0.4236 + 2.0 = 2.42 <= 2.7973; one more sixth, 3.47, is not).
+    yaw, q7 = choose_grasp_yaw(0.1, 0.0, 0.0, Q7_LOW, needed=2.0, q7_high=Q7_HIGH)
+    assert yaw == pytest.approx(YAW_1 - math.pi) and q7 == pytest.approx(-YAW_1 + math.pi)
+    # More than the range needs: the lowest, as without a need.
+    assert choose_grasp_yaw(0.1, 0.0, 0.0, Q7_LOW, needed=6.0, q7_high=Q7_HIGH)[0] == \
+        pytest.approx(YAW_1)
+    # 2.5 rad needed: floor((2.7973 - 2.5 + 2.7180) / (pi/3)) = 2 sixths up; with
+    # joint 7 making 0.8 of the yaw it needs 2.0 rad of joint 7: 3 sixths up, as above.
+    assert choose_grasp_yaw(0.1, 0.0, 0.0, Q7_LOW, needed=2.5, q7_high=Q7_HIGH)[0] == \
+        pytest.approx(YAW_1 - 2 * math.pi / 3)
+    yaw, q7 = choose_grasp_yaw(0.1, 0.0, 0.0, Q7_LOW, needed=2.5, q7_high=Q7_HIGH, share=0.8)
+    assert yaw == pytest.approx(YAW_1 - math.pi) and q7 == pytest.approx(-YAW_1 + math.pi)
+    # The policy aims its first grasp so: 0.6 turn to the seat and a 0.35 rad
+    # margin need 4.1199 rad: floor((2.7973 - 4.1199 + 2.7180) / (pi/3)) = 1 sixth up.
+    nut = NUT.copy()
+    nut[2] = 0.021 + 0.0025 * 0.6
+    d = Driver(ScrewPolicy(seat_top_z=0.021, aim_margin=0.35), nut)
+    assert d.tick([0.4, 0.1, 0.2], 0.0, 0.05, 0.0) == APPROACH
+    np.testing.assert_allclose(d.s[3], YAW_1 - math.pi / 3)
+
+
+def test_near_the_seat_a_step_turns_at_most_the_seat_step():
+    nut = NUT.copy()
+    nut[2] = 0.021 + 0.0025 * 0.5                       # half a turn (pi) above the seat
+    d = Driver(ScrewPolicy(seat_top_z=0.021, seat_zone=0.45, seat_step=math.pi / 60), nut)
+    grasp = _to_turn(d, grasp_z=nut[2] - 0.00725)
+    # pi left, outside the 0.45 rad zone: the step ends at the zone's edge,
+    # pi - 0.45 rad on (short of the 240-degree chunk's end).
+    np.testing.assert_allclose(d.action(grasp, YAW_1)[5], -(math.pi - 0.45), atol=1e-12)
+    d.tick(grasp, YAW_1 - 1.5, 0.0301, -YAW_1 + 1.5)
+    d.tick(grasp, YAW_1 - (math.pi - 0.3), 0.0301, -YAW_1 + math.pi - 0.3)
+    # 0.3 rad left: inside the zone, one step turns 3 degrees at most.
+    a = d.action(grasp, YAW_1 - (math.pi - 0.3))
+    np.testing.assert_allclose(a[5], -math.pi / 60, atol=1e-12)

@@ -5,6 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import EventStatus
 
 from diagrams.episode import TaskEpisode, run_episode
 from diagrams.screw import ScrewConfig
@@ -21,9 +22,25 @@ def _config():
     return dataclasses.replace(c, scenario=scenario, pose_error=0.002, yaw_error=0.1745)
 
 
+def track_peak_arm_speed(episode):
+    """Install a monitor on the episode's simulator that keeps the largest
+    |v| (rad/s) of each arm joint, read from the plant's own state every step."""
+    plant = episode.task.stack.station.plant
+    index = [plant.GetJointByName(f"panda_joint{i}").velocity_start() for i in range(1, 8)]
+    peak = np.zeros(7)
+
+    def monitor(root_context):
+        v = plant.GetVelocities(plant.GetMyContextFromRoot(root_context))[index]
+        np.maximum(peak, np.abs(v), out=peak)
+        return EventStatus.Succeeded()
+    episode.simulator.set_monitor(monitor)
+    return peak
+
+
 @pytest.fixture(scope="module")
 def runs():
     episode = TaskEpisode("screw", _config())
+    peak_speed = track_peak_arm_speed(episode)
     q7, gaps = [], []
 
     def on_step(e, o, a, i):
@@ -35,8 +52,9 @@ def runs():
         gaps.append((X_goal.rotation().multiply(X.rotation().inverse()).ToAngleAxis().angle(),
                      np.linalg.norm(X_goal.translation() - X.translation())))
     first = run_episode(episode, None, 3, on_step=on_step)
+    speeds = peak_speed.copy()
     second = run_episode(episode, None, 3)
-    return first, second, np.array(q7), np.array(gaps)
+    return first, second, np.array(q7), np.array(gaps), speeds
 
 
 def test_a_seeded_episode_seats_the_nut(runs):
@@ -52,6 +70,15 @@ def test_a_seeded_episode_seats_the_nut(runs):
 def test_joint7_stays_within_its_limits(runs):
     q7 = runs[2]
     assert np.all(np.abs(q7) < Q7_LIMIT - 0.05), (q7.min(), q7.max())
+
+
+def test_joint_speeds_stay_within_the_datasheet(runs):
+    # Franka's datasheet: 2.175 rad/s for joints 1-4, 2.61 rad/s for 5-7. The
+    # fast turns (2.33 rad/s set-point) must not whip joint 7 past its limit
+    # where the nut meets its seat (3.2-3.5 rad/s before the seat zone).
+    limits = np.array([2.175] * 4 + [2.61] * 3)
+    assert np.all(runs[4] <= limits), runs[4] / limits
+    assert runs[4][6] > 1.5          # and the wrist did turn fast (the monitor saw it)
 
 
 def test_a_seeded_episode_repeats_exactly(runs):

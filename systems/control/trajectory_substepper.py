@@ -26,7 +26,10 @@ def clip_action(a, max_translation: float, max_rotation: float):
 @dataclass(frozen=True)
 class Plan:
     """A learning step: from X_start to X_goal in ``n`` sub-set-points, each
-    held ``ticks_per_substep`` ticks, then ``settle_ticks`` ticks at X_goal."""
+    held ``ticks_per_substep`` ticks, then ``settle_ticks`` ticks at X_goal.
+    With ``ramp_ticks`` > 0 the set-point instead moves continuously, its speed
+    rising and falling over cosine ramps of that many ticks (see ramp_fraction):
+    the move then lasts ``ramp_ticks`` longer."""
     X_start: RigidTransform
     X_goal: RigidTransform
     n: int
@@ -34,14 +37,51 @@ class Plan:
     settle_ticks: int
     tick: int          # ticks elapsed since the plan started
     count: int         # learning steps started so far
+    ramp_ticks: int = 0
+
+    @property
+    def moving_ticks(self) -> int:
+        return moving_ticks(self.n * self.ticks_per_substep, self.ramp_ticks)
 
     @property
     def total_ticks(self) -> int:
-        return self.n * self.ticks_per_substep + self.settle_ticks
+        return self.moving_ticks + self.settle_ticks
 
     @property
     def done(self) -> bool:
         return self.tick >= self.total_ticks
+
+
+def moving_ticks(cruise_ticks: int, ramp_ticks: int) -> int:
+    """Ticks of a move that the linear profile makes in ``cruise_ticks``: the
+    same with no ramp, else that plus the ramp (a move shorter than its ramp
+    ramps over its own length: twice as long)."""
+    if ramp_ticks <= 0 or cruise_ticks <= 0:
+        return cruise_ticks
+    return cruise_ticks + min(ramp_ticks, cruise_ticks)
+
+
+def ramp_fraction(tick: float, cruise_ticks: int, ramp_ticks: int) -> float:
+    """Fraction (0..1) of the move made after ``tick`` ticks of a move whose
+    speed rises as (1 - cos(pi t / R)) / 2 over R ticks, cruises at the linear
+    profile's speed 1 / ``cruise_ticks`` per tick and falls symmetrically (R the
+    ramp, at most ``cruise_ticks``): speed and acceleration are continuous, the
+    peak acceleration is pi / (2 R) times the cruise speed per tick."""
+    r = min(ramp_ticks, cruise_ticks)
+    total = cruise_ticks + r
+    v = 1.0 / cruise_ticks
+
+    def rise(u):
+        return 0.5 * v * (u - r / math.pi * math.sin(math.pi * u / r))
+    if tick <= 0:
+        return 0.0
+    if tick >= total:
+        return 1.0
+    if tick < r:
+        return rise(tick)
+    if tick > total - r:
+        return 1.0 - rise(total - tick)
+    return v * (tick - 0.5 * r)
 
 
 # The plan lives in a discrete state vector (cheap to copy, unlike an abstract
@@ -88,15 +128,30 @@ class TrajectorySubstepper(LeafSystem):
     (m) of it.
     Outputs: ``X_WC_desired`` (the current sub-set-point), ``X_WC_goal`` (the
     plan's end), ``step_done`` (1 once the plan and its settle time are over),
-    ``step_count``."""
+    ``step_count``.
+
+    A degree of rotation takes ``substeps_per_degree`` sub-set-points (0, the
+    default: ``substeps_per_mm``, one degree counts as one millimetre, the
+    thesis's rule); a task that turns at another rate than it translates sets
+    its own (SubstepperConfig.substeps_per_degree).
+    ``ramp_ticks`` 0 (the default) holds each of the ``n`` sub-set-points
+    ``ticks_per_substep`` ticks; above 0 the set-point moves continuously along
+    the same path with cosine speed ramps of that many ticks at both ends
+    (``ramp_fraction``), so that a large step starts and ends without a jump
+    in the set-point's speed."""
 
     def __init__(self, *, R_WA=RotationMatrix(), substeps_per_mm: float = 10.0,
                  ticks_per_substep: int = 1, settle_ticks: int = 30,
                  min_substeps: int = 1, time_step: float = 0.001,
                  X_WC_initial=RigidTransform(),
                  max_translation: float, max_rotation: float,
-                 continue_threshold: float = 0.0):
+                 continue_threshold: float = 0.0, substeps_per_degree: float = 0.0,
+                 ramp_ticks: int = 0):
         super().__init__()
+        if substeps_per_degree < 0 or ramp_ticks < 0:
+            raise ValueError("substeps_per_degree >= 0 (0: substeps_per_mm), ramp_ticks >= 0")
+        self._per_deg = float(substeps_per_degree or substeps_per_mm)
+        self._ramp = int(ramp_ticks)
         self._continue = float(continue_threshold)
         if substeps_per_mm <= 0 or ticks_per_substep < 1 or settle_ticks < 0 or min_substeps < 1:
             raise ValueError("substeps_per_mm > 0, ticks_per_substep >= 1, settle_ticks >= 0, min_substeps >= 1")
@@ -130,26 +185,30 @@ class TrajectorySubstepper(LeafSystem):
     def _CalcSetpoint(self, context, output):
         x = context.get_discrete_state(self._plan).get_value()
         n, tick = int(x[14]), int(x[15])
-        i = min(n, tick // self._tps + 1) if n > 0 else 0
-        s = i / n if n > 0 else 1.0
+        if self._ramp > 0 and n > 0:
+            s = ramp_fraction(tick + 1, n * self._tps, self._ramp)
+        else:
+            i = min(n, tick // self._tps + 1) if n > 0 else 0
+            s = i / n if n > 0 else 1.0
         p = (1 - s) * x[0:3] + s * x[7:10]
         output.set_value(RigidTransform(Quaternion(_slerp(x[3:7], x[10:14], s)), p))
 
     def plan(self, context) -> Plan:
         x = context.get_discrete_state(self._plan).get_value()
         return Plan(_vector_to_pose(x[:7]), _vector_to_pose(x[7:14]), int(x[14]), self._tps,
-                    self._settle, int(x[15]), int(x[16]))
+                    self._settle, int(x[15]), int(x[16]), self._ramp)
 
     def num_substeps(self, action) -> int:
         a = clip_action(action, self._max_t, self._max_r)
         mm = 1000.0 * np.linalg.norm(a[:3])
-        # Rotation is slerped over the same sub-steps; one degree counts as 1 mm.
+        # Rotation is slerped over the same sub-steps, at its own rate per degree.
         deg = math.degrees(np.linalg.norm(a[3:]))
-        return max(self._min_substeps, int(math.ceil(max(mm, deg) * self._per_mm - 1e-9)))
+        return max(self._min_substeps,
+                   int(math.ceil(max(mm * self._per_mm, deg * self._per_deg) - 1e-9)))
 
     def step_ticks(self, action) -> int:
         """Ticks that a learning step with this action lasts, settle included."""
-        return self.num_substeps(action) * self._tps + self._settle
+        return moving_ticks(self.num_substeps(action) * self._tps, self._ramp) + self._settle
 
     def goal(self, X_WC: RigidTransform, action) -> RigidTransform:
         a = clip_action(action, self._max_t, self._max_r)
@@ -161,7 +220,7 @@ class TrajectorySubstepper(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._plan).get_value()
         n, tick, count = int(x[14]), int(x[15]), int(x[16])
-        if tick >= n * self._tps + self._settle:              # done: start the next
+        if tick >= moving_ticks(n * self._tps, self._ramp) + self._settle:   # done: the next
             action = self._action.Eval(context)
             X = RigidTransform(self._X_WC.Eval(context))   # copy: Eval aliases the cache
             # Continue from the last goal while tracking it closely (no lag is

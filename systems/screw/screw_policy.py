@@ -132,15 +132,28 @@ def wrap_sixth(angle: float) -> float:
     return (angle + 0.5 * SIXTH) % SIXTH - 0.5 * SIXTH
 
 
-def choose_grasp_yaw(nut_yaw: float, yaw_now: float, q7_now: float, q7_low: float):
+def choose_grasp_yaw(nut_yaw: float, yaw_now: float, q7_now: float, q7_low: float,
+                     needed: float | None = None, q7_high: float | None = None,
+                     share: float = 1.0):
     """The grasp yaw (rad, unwrapped: yaw_now plus the rotation to command)
     that puts the closing axis along a flat normal with the lowest predicted
-    joint 7 at or above ``q7_low``; returns (yaw, predicted q7)."""
+    joint 7 at or above ``q7_low``; returns (yaw, predicted q7).
+
+    Given the turn still ``needed`` (rad) and joint 7's ``q7_high``: the
+    highest such grasp from which that turn still fits below ``q7_high`` (the
+    shortest turn back to it), or the lowest where none fits. Each grasp's q7
+    is predicted with joint 7 making all of the yaw (conservative: the other
+    joints take some), the turn still needed with joint 7 making ``share`` of
+    it (the turn ends where the measured q7 or the seat stops it either way)."""
     yaw0 = yaw_now + wrap(nut_yaw + 0.5 * SIXTH - yaw_now)     # an equivalent near yaw_now
     q7_0 = q7_now - (yaw0 - yaw_now)
     k = math.floor((q7_0 - q7_low) / SIXTH)                   # q7_0 - k sixth >= q7_low
     yaw = yaw0 + k * SIXTH
-    return yaw, q7_now - (yaw - yaw_now)
+    q7 = q7_now - (yaw - yaw_now)
+    if needed is not None and q7_high is not None:
+        j = max(0, math.floor((q7_high - share * needed - q7) / SIXTH))
+        yaw, q7 = yaw - j * SIXTH, q7 + j * SIXTH
+    return yaw, q7
 
 
 def tilt_correction(X_WC: RigidTransform) -> np.ndarray:
@@ -159,25 +172,50 @@ class ScrewTuning:
     (rad), position (m) and yaw (rad) tolerances, close and open times (s),
     the slip width (m: the fingers closed past the flats by it), stall time (s)
     and angle (rad), close timeout, release time and retreat timeout (s), and
-    the straddle width (m)."""
+    the straddle width (m); how the regrasps aim, the seat zone and joint 7's
+    share of the yaw (below). The times are the cycle-time tuning of issue 24
+    (docs/throughput.md); the first version's (docs/screw.md) were open width
+    0.05 m, a 240-degree chunk, close 0.3 s, open 0.2 s, stall 1.0 s, release
+    0.4 s, every regrasp back to the lowest joint 7, no seat zone, q7 share 1."""
     grasp_depth: float = 0.00725
     approach_height: float = 0.03
-    open_width: float = 0.05
+    # 4 mm beyond the corners (34.6 mm): the least opening that clears them.
+    open_width: float = 0.042
     open_force: float = 20.0
-    turn_chunk: float = 4.1887902047863905          # 240 degrees
+    # Larger than joint 7's range: a chunk ends at joint 7's budget or the seat.
+    turn_chunk: float = 5.5
     seat_window: float = 1.0
     q7_margin: float = 0.1
     position_tolerance: float = 0.002
     yaw_tolerance: float = 0.03490658503988659      # 2 degrees
-    close_time: float = 0.3
-    open_time: float = 0.2
+    close_time: float = 0.12
+    open_time: float = 0.05
     slip_width: float = 0.002
-    stall_time: float = 1.0
+    # Above the 0.2 s in which a learning step's speed ramps down, settles and
+    # ramps up again with less than stall_angle of progress.
+    stall_time: float = 0.3
     stall_angle: float = 0.03490658503988659        # 2 degrees
     close_timeout: float = 3.0
-    release_time: float = 0.4
+    release_time: float = 0.1
     retreat_timeout: float = 3.0
     straddle_width: float = 0.028
+    #: Margin (rad) over the estimated turn left to the seat or the target when
+    #: a regrasp's yaw is chosen: the turn back goes only as far as the rest
+    #: needs; None: always back to the lowest joint 7 (the whole range).
+    aim_margin: float | None = 0.35                 # 20 degrees
+    #: Within ``seat_zone`` (rad) of the seat by the estimates, a learning step
+    #: turns at most ``seat_step`` (rad), and a step outside ends at the zone's
+    #: edge: short steps ramp their speed up and down (the sub-stepper's ramps),
+    #: so the nut meets its seat slowly and the hand leads it by one such step
+    #: at most before the stall ends the turn (the seat met at full speed, 2.3
+    #: rad/s, let the pads slip and whipped joint 7 to 3.2-3.5 rad/s); 0: no zone.
+    seat_zone: float = 0.35
+    #: The share of the hand's yaw that joint 7 makes (the other joints take
+    #: the rest: measured 0.82 to 0.86 in the screw task's diagram); the grasp
+    #: yaw's and the chunk's prediction of joint 7 use it, the measured q7 stops
+    #: a turn at its budget either way. 1: joint 7 alone (conservative).
+    q7_share: float = 0.82
+    seat_step: float = 0.17453292519943295         # 10 degrees
 
 
 class ScrewPolicy(LeafSystem):
@@ -199,6 +237,16 @@ class ScrewPolicy(LeafSystem):
         stall_time, stall_angle, close_timeout = t.stall_time, t.stall_angle, t.close_timeout
         release_time, retreat_timeout = t.release_time, t.retreat_timeout
         straddle_width = t.straddle_width
+        if t.aim_margin is not None and not t.aim_margin >= 0:
+            raise ValueError(f"ScrewPolicy: aim_margin = {t.aim_margin}: must be >= 0 or None")
+        self._aim_margin = t.aim_margin
+        if not (t.seat_zone >= 0 and t.seat_step > 0):
+            raise ValueError(f"ScrewPolicy: seat_zone = {t.seat_zone}, seat_step = {t.seat_step}: "
+                             "must be >= 0 and > 0 (rad)")
+        self._seat_zone, self._seat_step = t.seat_zone, t.seat_step
+        if not 0.5 <= t.q7_share <= 1.0:
+            raise ValueError(f"ScrewPolicy: q7_share = {t.q7_share}: must be in [0.5, 1]")
+        self._share = t.q7_share
         super().__init__()
         for name, value in dict(across_flats=across_flats, pitch=pitch, grasp_depth=grasp_depth,
                                 approach_height=approach_height, grasp_force=grasp_force,
@@ -219,7 +267,7 @@ class ScrewPolicy(LeafSystem):
             raise ValueError(f"ScrewPolicy: open_width = {open_width}: must clear the nut's "
                              f"corners ({across_flats / math.cos(math.radians(30)):.4f} m) by 4 mm")
         lo, hi = q7_limits[0] + q7_margin, q7_limits[1] - q7_margin
-        if not hi - lo > turn_chunk + SIXTH:
+        if not hi - lo > t.q7_share * (turn_chunk + SIXTH):
             raise ValueError("ScrewPolicy: turn_chunk + 60 degrees must fit joint 7's range "
                              "less its margins")
         if target_turns is not None and not target_turns > 0:
@@ -309,7 +357,11 @@ class ScrewPolicy(LeafSystem):
             # chunk's end: the controller's pull would otherwise fade against
             # the thread friction a few degrees short (a stall, 1.7 degrees short).
             lead = self._yaw_tol if self._final_chunk(s) else 0.0
-            return np.array([hold[0], hold[1], z]), s[_TARGET_YAW] - lead
+            yaw_target = s[_TARGET_YAW] - lead
+            step = self._seat_zone_step(s, nut, yaw)
+            if step is not None:
+                yaw_target = max(yaw_target, yaw - step)
+            return np.array([hold[0], hold[1], z]), yaw_target
         if phase == TURN_BACK:
             return np.array([hold[0], hold[1], self.grasp_point(s, nut)[2]]), s[_TARGET_YAW]
         if phase == RETREAT:
@@ -357,14 +409,37 @@ class ScrewPolicy(LeafSystem):
     def _aim(self, s, nut, yaw, q7):
         """Set the target yaw to the next grasp yaw (from the wrist count)."""
         nut_yaw = self.nut_yaw(s, nut)
-        s[_TARGET_YAW] = choose_grasp_yaw(nut_yaw, yaw, q7, self._q7_lo)[0]
+        left = self.turn_left(s, nut)
+        needed = None if left is None or self._aim_margin is None else left + self._aim_margin
+        s[_TARGET_YAW] = choose_grasp_yaw(nut_yaw, yaw, q7, self._q7_lo, needed, self._q7_hi,
+                                          self._share)[0]
+
+    def turn_left(self, s, nut) -> float | None:
+        """The turn (rad) still to go by the estimates: to the target number of
+        turns, or to the seat (the nut top's estimated height above it over the
+        pitch); None with neither."""
+        if self._target is not None:
+            return max(2 * math.pi * self._target - s[_TURNED], 0.0)
+        if self._seat_z is None:
+            return None
+        return max(2 * math.pi * (self._nut_top_z(nut, s[_TURNED]) - self._seat_z) / self._pitch,
+                   0.0)
 
     def chunk(self, s, q7) -> float:
         """The next turn (rad): the chunk, joint 7's headroom, the turns left."""
-        c = min(self._chunk, self._q7_hi - q7)
+        c = min(self._chunk, (self._q7_hi - q7) / self._share)
         if self._target is not None:
             c = min(c, 2 * math.pi * self._target - s[_TURNED])
         return max(c, 0.0)
+
+    def _seat_zone_step(self, s, nut, yaw) -> float | None:
+        """In TURN toward the seat, the largest turn (rad) of the next learning
+        step: up to the seat zone's edge by the estimates (a step that would
+        cross it ends there), ``seat_step`` inside; None without a zone."""
+        if self._seat_zone <= 0 or self._target is not None or self._seat_z is None:
+            return None
+        return max(self.turn_left(s, nut) - self._turning(s, yaw) - self._seat_zone,
+                   self._seat_step)
 
     def _seated(self, s, nut) -> bool:
         """A slip here means the seat: within ``seat_window`` turns of it by the
