@@ -19,12 +19,17 @@ from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
 
 
 def _default_scenario():
-    # Larger, faster steps than peg-in-hole's 10 mm for free-space transport (30 mm at
-    # 4 sub-set-points per mm: 0.2 m/s); 40 mm at 3 per mm and 50 mm at 2.5 per mm
-    # drove the arm unstable in some episodes (seeds 4 and 5).
+    # Each move in one step (the approach, the transport: up to 0.6 m) with
+    # cosine speed ramps of 150 ticks, at 1.5 sub-set-points per mm (0.67 m/s,
+    # 7.0 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5 rad/s^2), within
+    # the Panda's datasheet (diagrams.scenario.check_motion_limits). The first
+    # version's 30 mm steps at 4 per mm without ramps (0.25 m/s, 250 deg/s: joint
+    # 7 at 3.11 rad/s) and larger steps without ramps (40 mm at 3 per mm)
+    # had driven the arm unstable (seeds 4 and 5).
     return Scenario(scene=PickPlaceScene(), grasp=FingerGrasp(),
-                    substepper=SubstepperConfig(substeps_per_mm=4.0, max_translation=0.03,
-                                                max_rotation=math.pi / 8,
+                    substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=8.5,
+                                                ramp_ticks=150, max_translation=0.6,
+                                                max_rotation=math.radians(150),
                                                 continue_threshold=0.01))
 
 
@@ -34,7 +39,8 @@ class PickAndPlaceConfig:
     workspace from which start and target are drawn (world x, y ranges in m),
     their minimum separation (m), the estimate errors the policy sees (xy
     disk radius m, yaw rad), the chance that the object starts, and that the
-    target lies, on a support, and the policy's settings."""
+    target lies, on a support, and the policy's settings (heights m, squeeze
+    N, how long it squeezes before it lifts and opens before it moves, s)."""
     scenario: Scenario = field(default_factory=_default_scenario)
     horizon: int = 200
     workspace_x: list[float] = field(default_factory=lambda: [0.40, 0.62])
@@ -45,8 +51,8 @@ class PickAndPlaceConfig:
     stacked_probability: float = 0.5
     approach_height: float = 0.08
     squeeze_force: float = 40.0
-    close_time: float = 0.3
-    release_time: float = 0.2
+    close_time: float = 0.1
+    release_time: float = 0.08
 
     @property
     def scene(self) -> PickPlaceScene:
@@ -119,7 +125,7 @@ def MakePickAndPlace(config: PickAndPlaceConfig, meshcat=None) -> PickAndPlaceDi
         cplant.CreateDefaultContext()).rotation())
     reference_yaw = home_yaw + config.scenario.robot.q0[6]
     policy = builder.AddNamedSystem("pick_place_policy", PickPlacePolicy(
-        reference_yaw=reference_yaw, approach_height=config.approach_height,
+        reference_yaw=reference_yaw, home_yaw=home_yaw, approach_height=config.approach_height,
         squeeze_force=config.squeeze_force, close_time=config.close_time,
         release_time=config.release_time, time_step=config.scenario.plant_config.time_step))
     observer = builder.AddNamedSystem("observer", PickPlaceObserver(

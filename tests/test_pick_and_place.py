@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
 
 from diagrams.episode import TaskEpisode, run_episode
 from diagrams.pick_and_place import PickAndPlaceConfig, draw_layout
@@ -193,3 +194,26 @@ def test_layouts_keep_start_and_target_apart_and_supports_distinct():
 def test_invalid_pick_and_place_config_names_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(PickAndPlaceConfig(), **{field: value}).validate()
+
+
+def test_joint_speeds_stay_within_the_datasheet(episode):
+    """Over a seeded episode (5 mm / 5 degree estimate errors), every arm
+    joint's speed read from the plant's state stays within Franka's datasheet
+    (2.175 rad/s for joints 1-4, 2.61 rad/s for 5-7): the first fast version
+    drove joint 7 to 3.3 rad/s (the hand's yaw against joint 1's turn)."""
+    config = dataclasses.replace(episode.config, pose_error=0.005, yaw_error=math.radians(5))
+    fast = TaskEpisode("pick_and_place", config)
+    plant = fast.task.stack.station.plant
+    index = [plant.GetJointByName(f"panda_joint{i}").velocity_start() for i in range(1, 8)]
+    peak = np.zeros(7)
+
+    def monitor(root_context):
+        v = plant.GetVelocities(plant.GetMyContextFromRoot(root_context))[index]
+        np.maximum(peak, np.abs(v), out=peak)
+        return EventStatus.Succeeded()
+    fast.simulator.set_monitor(monitor)
+    r = run_episode(fast, None, 3)
+    limits = np.array([2.175] * 4 + [2.61] * 3)
+    assert r["success"]
+    assert np.all(peak <= limits), peak / limits
+    assert peak.max() > 1.0          # the arm did move fast (the monitor saw it)

@@ -11,10 +11,20 @@ scenario:
     object_size: 0.05
     object_density: 2700.0
   substepper:
-    substeps_per_mm: 4.0
-    max_translation: 0.03
-    max_rotation: 0.39269908169872414
+    # Each move in one step (the approach, the transport: up to 0.6 m), at
+    # set-point speeds within the Panda's datasheet (models/panda.py; checked
+    # at load): 0.67 m/s (1.5 sub-set-points per mm at 1 ms; the limit is
+    # 1.7 m/s) and 2.05 rad/s (8.5 per degree; 2.5 rad/s, joint 7's 2.61 rad/s),
+    # with cosine speed ramps of 150 ticks (7.0 m/s^2 and 21.5 rad/s^2 at most;
+    # the limits are 13 and 25).
+    substeps_per_mm: 1.5
+    substeps_per_degree: 8.5
+    ramp_ticks: 150
+    max_translation: 0.6
+    max_rotation: 2.6179938779914944
     continue_threshold: 0.01
 horizon: 200
 pose_error: 0.0
 yaw_error: 0.0
+close_time: 0.1
+release_time: 0.08

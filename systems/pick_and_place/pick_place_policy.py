@@ -55,11 +55,13 @@ class PickPlacePolicy(LeafSystem):
 
     def __init__(self, *, reference_yaw: float, approach_height: float = 0.08,
                  place_clearance: float = 0.003, position_tolerance: float = 0.003,
-                 yaw_tolerance: float = 0.03, close_time: float = 0.3,
-                 release_time: float = 0.2, blocked_time: float = 1.5,
+                 yaw_tolerance: float = 0.03, close_time: float = 0.1,
+                 release_time: float = 0.08, blocked_time: float = 1.5,
                  squeeze_force: float = 40.0, symmetry: float = math.pi / 2,
-                 regrip_lift: float = 0.045, time_step: float = 0.001):
+                 regrip_lift: float = 0.045, time_step: float = 0.001,
+                 home_yaw: float | None = None):
         super().__init__()
+        self._home = float(reference_yaw if home_yaw is None else home_yaw)
         if min(approach_height, position_tolerance, yaw_tolerance, close_time,
                release_time, blocked_time, squeeze_force, time_step) <= 0:
             raise ValueError("heights, tolerances, times and the force must be positive")
@@ -96,13 +98,28 @@ class PickPlacePolicy(LeafSystem):
     def phase(self, context) -> int:
         return int(context.get_discrete_state(self._state).get_value()[0])
 
+    def reference_at(self, p_W) -> float:
+        """The hand yaw (rad) at which joint 7 is mid-range with the hand over
+        ``p_W``: ``reference_yaw`` turned by the base's azimuth of the point
+        (joint 1 turns the arm toward it; the Panda's base is at W's origin)."""
+        return self._ref + math.atan2(p_W[1], p_W[0])
+
     def yaws(self, context):
         """(first grasp hand yaw, regrip hand yaw, place hand yaw) in rad: the
-        regrip is a quarter turn toward the home yaw."""
+        regrip is a quarter turn toward the reference yaw over the object."""
         e = context.get_numeric_parameter(self._estimates).get_value()
-        grasp = nearest_equivalent(e[3], self._ref, self._symmetry)
-        regrip = grasp + math.copysign(0.5 * math.pi, self._ref - grasp)
-        place = nearest_equivalent(e[7] + (regrip - e[3]), self._ref, self._symmetry)
+        ref_pick, ref_place = self.reference_at(e[0:3]), self.reference_at(e[4:7])
+        # The grasp nearest the hand yaw that keeps joint 7 where it starts
+        # (home_yaw turned by the object's azimuth): the approach turns the hand
+        # with joint 1 (nearest the mid-range reference, joint 7 ran to 2.95
+        # rad/s in the approach).
+        grasp = nearest_equivalent(e[3], self._home + math.atan2(e[1], e[0]), self._symmetry)
+        regrip = grasp + math.copysign(0.5 * math.pi, ref_pick - grasp)
+        # Joint 7 about where it was at the regrip (within 45 degrees): the
+        # transport turns the hand with joint 1, not against it (nearest the
+        # place's own reference, joint 7 ran to 3.1-3.3 rad/s in transport).
+        place = nearest_equivalent(e[7] + (regrip - e[3]), ref_place + (regrip - ref_pick),
+                                   self._symmetry)
         return grasp, regrip, place
 
     def target_position_yaw(self, context, phase: int):
@@ -116,9 +133,13 @@ class PickPlacePolicy(LeafSystem):
             rise = {APPROACH: self._h, REGRIP_TURN: self._lift}.get(phase, 0.0)
             return p_pick + rise * up, grasp if phase <= REGRIP_OPEN else regrip
         if phase in (LIFT, TRANSPORT):                       # at the travel height
+            # One smooth move from the grasp to above the place (LIFT ends
+            # there, TRANSPORT is then reached at once): the cube rises off its
+            # rest at once, and the line clears the other support's top (both
+            # at most 60 mm high, at least 0.15 m apart: the cube's bottom passes
+            # its near edge 15 mm above at worst).
             z_travel = max(p_pick[2], p_place[2]) + self._h
-            xy, yaw = (p_pick, regrip) if phase == LIFT else (p_place, place)
-            return np.array([xy[0], xy[1], z_travel]), yaw
+            return np.array([p_place[0], p_place[1], z_travel]), place
         rise = self._clear if phase in (LOWER, RELEASE) else self._h
         return p_place + rise * up, place
 
