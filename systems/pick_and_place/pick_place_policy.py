@@ -38,12 +38,19 @@ class PickPlacePolicy(LeafSystem):
     ``done`` (1 in the last phase).
 
     Discrete state: (phase, ticks spent in it), updated every ``time_step``.
-    The grasp yaw is the object's estimated yaw plus the multiple of 90
-    degrees (a cube's symmetry; the hand's own is 180) nearest
-    ``reference_yaw``, the hand yaw at which joint 7 is mid-range (0 rad); the
-    place yaw puts the object at its target yaw, again modulo 90 degrees and
-    nearest the reference. All three yaws then lie within 90 degrees of it,
-    joint 7 within about 1.6 rad of mid-range (its limits are 2.9 rad).
+    With the hand pointing down its yaw is joint 1's angle (the arm turned
+    toward a point at azimuth atan2(y, x) from the base) less joint 7's, so
+    the yaws are chosen to keep joint 7 from turning against joint 1 (which
+    drove it past its 2.61 rad/s): the grasp yaw is the object's estimated yaw
+    plus the multiple of 90 degrees (a cube's symmetry; the hand's own is 180)
+    nearest ``home_yaw`` (the hand's yaw at the start; default
+    ``reference_yaw``) turned by the object's azimuth, joint 7 then within 45
+    degrees of where it starts; the regrip a quarter turn toward
+    ``reference_yaw`` (the hand yaw at which joint 7 is mid-range, 0 rad, at
+    azimuth 0) turned by the azimuth; the place yaw puts the object at its
+    target yaw, again modulo 90 degrees, with joint 7 within 45 degrees of
+    where the regrip left it. Joint 7 stays within about 2.4 rad of
+    mid-range (its limits are 2.9 rad).
 
     Regrip: the first squeeze centres the object between the pads along the
     closing axis only; along the pads it stays where the estimate put the

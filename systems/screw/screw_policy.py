@@ -45,8 +45,14 @@ The prediction is conservative: in closed loop (the screw task's diagram)
 the impedance controller let the other joints take about 15 % of a chunk's
 yaw, so joint 7 moved less than predicted; the measured ``q7`` also stops a
 turn at the budget.
-The chunk is min(``turn_chunk``, q7_max - q7_margin - q7 at the grasp, the turns
-left to the target).
+The chunk is min(``turn_chunk``, (q7_max - q7_margin - q7 at the grasp) /
+``q7_share``, the turns left to the target). With ``aim_margin`` set, a
+regrasp (and the first grasp) takes instead the highest grasp yaw from which
+the turn still to go by the estimates (to the seat or the target, plus the
+margin; joint 7 making ``q7_share`` of it) fits below q7_max: the turn back is
+then only as long as the rest needs. Within ``seat_zone`` of the seat a
+learning step turns at most ``seat_step`` (and a step outside ends at the
+zone's edge), so that the nut meets its seat slowly.
 
 Wrist count. The policy does not see the nut: its angle is estimated as the
 reset estimate less the clockwise yaw the hand turned while closed (the
