@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import EventStatus
 
+from arm_monitor import track_peak_arm_speed
 from diagrams.episode import TaskEpisode, run_episode
 from diagrams.pick_and_place import PickAndPlaceConfig, draw_layout
 from diagrams.scenario import FingerGrasp, Scenario
@@ -203,15 +203,7 @@ def test_joint_speeds_stay_within_the_datasheet(episode):
     drove joint 7 to 3.3 rad/s (the hand's yaw against joint 1's turn)."""
     config = dataclasses.replace(episode.config, pose_error=0.005, yaw_error=math.radians(5))
     fast = TaskEpisode("pick_and_place", config)
-    plant = fast.task.stack.station.plant
-    index = [plant.GetJointByName(f"panda_joint{i}").velocity_start() for i in range(1, 8)]
-    peak = np.zeros(7)
-
-    def monitor(root_context):
-        v = plant.GetVelocities(plant.GetMyContextFromRoot(root_context))[index]
-        np.maximum(peak, np.abs(v), out=peak)
-        return EventStatus.Succeeded()
-    fast.simulator.set_monitor(monitor)
+    peak = track_peak_arm_speed(fast)
     r = run_episode(fast, None, 3)
     limits = np.array([2.175] * 4 + [2.61] * 3)
     assert r["success"]

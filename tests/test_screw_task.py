@@ -5,8 +5,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import EventStatus
 
+from arm_monitor import track_peak_arm_speed
 from diagrams.episode import TaskEpisode, run_episode
 from diagrams.screw import ScrewConfig
 from diagrams.scenario import WeldGrasp
@@ -20,21 +20,6 @@ def _config():
     # One turn of thread: the nut starts within a turn of its seat (fast).
     scenario = dataclasses.replace(c.scenario, scene=NutBoltScene(thread_turns=1.0))
     return dataclasses.replace(c, scenario=scenario, pose_error=0.002, yaw_error=0.1745)
-
-
-def track_peak_arm_speed(episode):
-    """Install a monitor on the episode's simulator that keeps the largest
-    |v| (rad/s) of each arm joint, read from the plant's own state every step."""
-    plant = episode.task.stack.station.plant
-    index = [plant.GetJointByName(f"panda_joint{i}").velocity_start() for i in range(1, 8)]
-    peak = np.zeros(7)
-
-    def monitor(root_context):
-        v = plant.GetVelocities(plant.GetMyContextFromRoot(root_context))[index]
-        np.maximum(peak, np.abs(v), out=peak)
-        return EventStatus.Succeeded()
-    episode.simulator.set_monitor(monitor)
-    return peak
 
 
 @pytest.fixture(scope="module")
