@@ -196,15 +196,17 @@ def test_invalid_pick_and_place_config_names_the_field(field, value):
         dataclasses.replace(PickAndPlaceConfig(), **{field: value}).validate()
 
 
-def test_joint_speeds_stay_within_the_datasheet(episode):
-    """Over a seeded episode (5 mm / 5 degree estimate errors), every arm
-    joint's speed read from the plant's state stays within Franka's datasheet
-    (2.175 rad/s for joints 1-4, 2.61 rad/s for 5-7): the first fast version
-    drove joint 7 to 3.3 rad/s (the hand's yaw against joint 1's turn)."""
-    config = dataclasses.replace(episode.config, pose_error=0.005, yaw_error=math.radians(5))
+@pytest.mark.parametrize("seed, pose_error, yaw_error", [(3, 0.005, math.radians(5)), (0, 0.0, 0.0)])
+def test_joint_speeds_stay_within_the_datasheet(episode, seed, pose_error, yaw_error):
+    """Over a seeded episode, every arm joint's speed read from the plant's
+    state stays within Franka's datasheet (2.175 rad/s for joints 1-4, 2.61
+    rad/s for 5-7): the first fast version drove joint 7 to 3.3 rad/s (the
+    hand's yaw against joint 1's turn), the second to 2.90 rad/s in seed 0's
+    transport with exact estimates."""
+    config = dataclasses.replace(episode.config, pose_error=pose_error, yaw_error=yaw_error)
     fast = TaskEpisode("pick_and_place", config)
     peak = track_peak_arm_speed(fast)
-    r = run_episode(fast, None, 3)
+    r = run_episode(fast, None, seed)
     limits = np.array([2.175] * 4 + [2.61] * 3)
     assert r["success"]
     assert np.all(peak <= limits), peak / limits

@@ -13,11 +13,12 @@ scenario:
   substepper:
     # Each move in one step (the approach, the transport: up to 0.6 m), at
     # set-point speeds within the Panda's datasheet (models/panda.py; checked
-    # at load): 0.67 m/s (1.5 sub-set-points per mm at 1 ms; the limit is
+    # at load): 0.56 m/s (1.8 sub-set-points per mm at 1 ms; the limit is
     # 1.7 m/s) and 2.05 rad/s (8.5 per degree; 2.5 rad/s, joint 7's 2.61 rad/s),
-    # with cosine speed ramps of 150 ticks (7.0 m/s^2 and 21.5 rad/s^2 at most;
-    # the limits are 13 and 25).
-    substeps_per_mm: 1.5
+    # with cosine speed ramps of 150 ticks (5.8 m/s^2 and 21.5 rad/s^2 at most;
+    # the limits are 13 and 25). At 1.5 per mm (0.67 m/s) the transport of
+    # seed 0 with exact estimates drove joint 7 to 1.11 of its speed limit.
+    substeps_per_mm: 1.8
     substeps_per_degree: 8.5
     ramp_ticks: 150
     max_translation: 0.6
