@@ -20,11 +20,11 @@ from systems.screw.screw_policy import ScrewPolicy, ScrewTuning
 def _default_scenario():
     # Turning needs a larger rotation clip than peg-in-hole's pi/50: 150
     # degrees a learning step (below 180: the sub-stepper slerps the shortest
-    # way; systems/screw/screw_policy.py), near the seat the policy's own 30.
+    # way; systems/screw/screw_policy.py), near the seat the policy's seat_step (10).
     # Speeds within the Panda's datasheet (diagrams.scenario.check_motion_limits):
     # 2.5 sub-set-points per mm (0.4 m/s), 7.5 per degree (2.33 rad/s, under
     # the 2.5 rad/s Cartesian and joint 7's 2.61 rad/s), 150-tick speed ramps
-    # (2.6 m/s^2, 24.4 rad/s^2 at most). Each step starts from the measured pose
+    # (4.2 m/s^2, 24.4 rad/s^2 at most). Each step starts from the measured pose
     # (continue_threshold 0): the policy's actions are displacements from it,
     # and a step continued from the last goal while the nut resists would add
     # the hand's lag to the goal step after step (the yaw goal ran 1.5 rad ahead

@@ -82,7 +82,7 @@ which coincides with the bolt axis only if the arm's other six joints hold
 still, and would bypass the Cartesian compliance that absorbs the estimate
 errors. The sub-stepper slerps each step, so a chunk larger than 180 degrees
 goes the commanded way, not the shortest-path way; the task must configure
-its rotation clip (e.g. 30 degrees a step) larger than peg-in-hole's pi/50.
+its rotation clip (150 degrees a step in the shipped scenario) larger than peg-in-hole's pi/50.
 The actions are displacements from the measured pose, so each step must
 start there (the sub-stepper's ``continue_threshold`` 0, as diagrams/screw.py
 configures): continued from the last goal, a step adds the hand's lag to the
