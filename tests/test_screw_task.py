@@ -92,5 +92,10 @@ def test_each_step_starts_from_the_measured_pose(runs):
     assert len(gaps) == runs[0]["steps"]
     assert gaps[:, 0].max() <= s.max_rotation + 0.02, gaps[:, 0].max()
     assert gaps[:, 1].max() <= s.max_translation + 0.001, gaps[:, 1].max()
+    # The clip (150 degrees, 0.4 m since the cycle-time change) no longer bounds
+    # the windup, so pin the position gap too: steps started from the measured
+    # pose leave the goal at most 3.2 mm ahead on this seed, where steps
+    # continued from the last goal (continue_threshold 1 m) left it 14.4 mm ahead.
+    assert gaps[:, 1].max() <= 0.005, gaps[:, 1].max()
     assert ScrewConfig().scenario.substepper.continue_threshold == 0.0
     assert load_task_config("screw").scenario.substepper.continue_threshold == 0.0
