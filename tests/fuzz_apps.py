@@ -229,7 +229,12 @@ def make_inputs(d: Path) -> Path:
                        "scn_peg": "!PegInHole\nhorizon: 3\n",
                        "scn_old_squeeze": "!Screw\ngrasp_force: 30.0\n",
                        "scn_squeeze": "!PegInHole\nscenario:\n  grasp: !FingerGrasp {}\n"
-                                      "squeeze_force: 80.0\n"}.items():
+                                      "squeeze_force: 80.0\n",
+                       "scn_ramp": "!PickAndPlace\nscenario:\n  substepper:\n    ramp_ticks: -1\n",
+                       "scn_ramp_jerk": "!PickAndPlace\nscenario:\n  substepper:\n    ramp_ticks: 1\n",
+                       "scn_fast": "!PickAndPlace\nscenario:\n  substepper:\n    substeps_per_mm: 0.5\n",
+                       "scn_fast_turn": "!Screw\nscenario:\n  substepper:\n"
+                                        "    substeps_per_degree: 0.5\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
@@ -590,6 +595,15 @@ def cases() -> list:
                "--scenario squeeze_force above the fingers' max_force"),
           Case("run_task", T + ["--policy", "force_search"], "--policy",
                "--policy of another task")]
+    # the sub-stepper's speed options, against their ranges and the datasheet
+    C += [Case("run_task", ["pick_and_place", "--scenario", "{in}/scn_ramp.yaml"], "ramp_ticks",
+               "--scenario ramp_ticks negative"),
+          Case("run_task", ["pick_and_place", "--scenario", "{in}/scn_ramp_jerk.yaml"], "ramp_ticks",
+               "--scenario a ramp too short for the datasheet's acceleration"),
+          Case("run_task", ["pick_and_place", "--scenario", "{in}/scn_fast.yaml"], "substeps_per_mm",
+               "--scenario a set-point above the datasheet's Cartesian speed"),
+          Case("run_task", ["screw", "--scenario", "{in}/scn_fast_turn.yaml"], "substeps_per_degree",
+               "--scenario a turn above the datasheet's rotation speed")]
     C += _unwritable("run_task", T, "--json", ".json")
     C += _unwritable("run_task", T, "--record", ".html")
     C += _unwritable("run_task", T, "--graphviz", ".dot")
