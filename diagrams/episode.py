@@ -10,7 +10,8 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from diagrams.tasks import TASKS
+from diagrams.task_diagram import GetEstimate
+from diagrams.tasks import TASKS, check_reset_options
 
 
 class TaskEpisode:
@@ -68,10 +69,17 @@ class TaskEpisode:
 
     def reset(self, seed: int, **reset_options) -> np.ndarray:
         """Reset to the task's seeded initial state; ``reset_options`` go to
-        the task's reset (e.g. estimates taken from a demonstration)."""
+        the task's reset (``estimate``, e.g. taken from a demonstration, and
+        those the task declares; diagrams.tasks.check_reset_options). What
+        the reset drew is ``drawn``, with ``estimate``: the vector of the
+        Estimate the policy was told, which given back as ``estimate``
+        reproduces the episode."""
+        check_reset_options(self.spec.name, reset_options)
         rng = np.random.default_rng(seed)
         self.context.SetTimeStateAndParametersFrom(self._default)
-        self.drawn = self.spec.reset(self.task, self.config, self.context, rng, **reset_options)
+        drawn = self.spec.reset(self.task, self.config, self.context, rng, **reset_options)
+        told = GetEstimate(self.task, self.context, self.spec.estimate_type)
+        self.drawn = {**drawn, "estimate": [float(v) for v in told.vector()]}
         self.simulator.Initialize()
         self.steps = 0
         return self.observation()

@@ -14,7 +14,7 @@ from diagrams.kinematics import SolvePoseIK
 from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig, searching
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
-from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models import limits
 from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
@@ -286,24 +286,20 @@ def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:
 
 
 def ResetPegInHole(task: PegInHoleDiagram, config: PegInHoleConfig, context, rng,
-                   estimate: PegInHoleEstimate = None, hole_error=None) -> dict:
+                   estimate: PegInHoleEstimate = None) -> dict:
     """Seeded reset: the peg upright in the hand at a random start near the
-    block (hand yaw of the home posture), the hole estimate error drawn (or
-    ``estimate`` given, e.g. from a demonstration; ``hole_error`` = (dx, dy,
-    dyaw) is its deprecated form). Returns what was drawn."""
+    block (hand yaw of the home posture), the hole estimate error drawn, or
+    ``estimate`` given (e.g. from a demonstration; diagrams.task_diagram.GivenEstimate).
+    Returns what else was drawn: nothing (the episode runner records the estimate)."""
     p_WP0 = initial_peg_position(config, rng)
     dx, dy, dyaw = draw_estimate_error(config.hole_xy_error, config.hole_yaw_error, rng)
-    if hole_error is not None:
-        estimate = PegInHoleEstimate(dx=hole_error[0], dy=hole_error[1], dyaw=hole_error[2])
-    if estimate is not None:
-        dx, dy, dyaw = estimate.dx, estimate.dy, estimate.dyaw
     cplant = task.stack.controller.controller_plant()
     R_home = cplant.GetFrameByName(TOOL_FRAME).CalcPoseInWorld(
         cplant.CreateDefaultContext()).rotation()
     q = SolvePoseIK(cplant, TOOL_FRAME, RigidTransform(R_home, p_WP0), config.scenario.robot.q0)
     ResetCompliant(task.stack, context, q)
-    SetEstimate(task, context, PegInHoleEstimate(dx, dy, 0.0, dyaw))
-    return dict(hole_error=[float(dx), float(dy), float(dyaw)])
+    SetEstimate(task, context, GivenEstimate(PegInHoleEstimate(dx, dy, 0.0, dyaw), estimate))
+    return {}
 
 
 def PegInHoleRecord(task: PegInHoleDiagram, context, drawn=None) -> dict:

@@ -10,7 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
-from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.pick_place import PickPlaceScene, X_WParking
 from systems.pick_and_place.pick_place_observer import PickPlaceObserver
@@ -170,13 +170,14 @@ def draw_layout(config: PickAndPlaceConfig, rng):
 
 
 def ResetPickAndPlace(task: PickAndPlaceDiagram, config: PickAndPlaceConfig, context, rng,
-                      layout=None, estimate=None) -> dict:
+                      estimate: PickAndPlaceEstimate = None, layout=None) -> dict:
     """Seeded reset: the arm at home with the hand open; the object on the
     table or on a support, a place target on the table or on the other
     support, random yaws; the policy's estimates are the truth plus drawn
     errors. A demonstration gives both instead: ``layout`` = (start xy, target
     xy, yaws (object, target, supports), start support, target support) is the
-    truth and ``estimate`` (a PickAndPlaceEstimate) what the policy sees."""
+    truth and ``estimate`` what the policy sees (diagrams.task_diagram.GivenEstimate).
+    Returns what else was drawn (the episode runner records the estimate)."""
     scene, s = config.scene, config.scene.object_size
     start, target, yaws, on_start, on_target = draw_layout(config, rng) if layout is None \
         else layout
@@ -202,10 +203,8 @@ def ResetPickAndPlace(task: PickAndPlaceDiagram, config: PickAndPlaceConfig, con
     e_pick = np.array([dx, dy, 0.0])
     dx, dy, e_place_yaw = draw_estimate_error(config.pose_error, config.yaw_error, rng)
     e_place = np.array([dx, dy, 0.0])
-    est = PickAndPlaceEstimate(p_WO + e_pick, yaws[0] + e_pick_yaw, p_WT + e_place,
-                               yaws[1] + e_place_yaw)
-    if estimate is not None:
-        est = estimate
+    est = GivenEstimate(PickAndPlaceEstimate(p_WO + e_pick, yaws[0] + e_pick_yaw, p_WT + e_place,
+                                             yaws[1] + e_place_yaw), estimate)
     ResetCompliant(task.stack, context, config.scenario.robot.q0)
     SetEstimate(task, context, est)
     task.observer.SetTruth(task.observer.GetMyMutableContextFromRoot(context), p_WT, yaws[1],

@@ -10,7 +10,7 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
-from diagrams.task_diagram import (FinishTaskDiagram, SetEstimate, TaskDiagram,
+from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.nut_bolt import GetNutAngle, NutBoltScene, SetNutAngle
 from systems.screw.screw_observer import ScrewObserver
@@ -145,30 +145,32 @@ def MakeScrew(config: ScrewConfig, meshcat=None) -> ScrewDiagram:
                         estimate_system=estimate, estimate_parameter=0)
 
 
-def ResetScrew(task: ScrewDiagram, config: ScrewConfig, context, rng, bolt_xy_error=None) -> dict:
+def ResetScrew(task: ScrewDiagram, config: ScrewConfig, context, rng,
+               estimate: ScrewEstimate = None) -> dict:
     """Seeded reset: the nut engaged at the top of its thread at a random
     angle, the arm at home with the hand open; the policy sees the nut's top
-    centre and yaw plus drawn errors (or, from a demonstration, the bolt's
-    xy error ``bolt_xy_error`` (m) given and only the yaw error drawn)."""
+    centre and yaw plus drawn errors, or ``estimate`` given where it gives a
+    value (diagrams.task_diagram.GivenEstimate: from a demonstration the
+    bolt's xy, the nut's height and yaw NaN, the truth plus the drawn error).
+    Returns what else was drawn (the episode runner records the estimate)."""
     scene = config.scene
     angle = scene.start_angle(rng.uniform(0, 2 * np.pi))
     dx, dy, e_yaw = draw_estimate_error(config.pose_error, config.yaw_error, rng)
     e_p = np.array([dx, dy, 0.0])
-    if bolt_xy_error is not None:
-        e_p = np.array([bolt_xy_error[0], bolt_xy_error[1], 0.0])
     truth = scene.nut_estimate_truth(angle)
-    seen = truth + np.concatenate([e_p, [e_yaw]])
+    seen = GivenEstimate(ScrewEstimate.from_vector(truth + np.concatenate([e_p, [e_yaw]])),
+                         estimate)
     plant = task.stack.station.plant
     pc = plant.GetMyMutableContextFromRoot(context)
     SetNutAngle(plant, pc, angle)
     z0 = plant.EvalBodyPoseInWorld(pc, task.stack.station.scene.object_body).translation()[2]
     ResetCompliant(task.stack, context, config.scenario.robot.q0)
-    SetEstimate(task, context, ScrewEstimate.from_vector(seen))
+    SetEstimate(task, context, seen)
     target = 0.0 if config.target_turns is None else angle - 2 * np.pi * config.target_turns
     task.observer.SetEpisode(task.observer.GetMyMutableContextFromRoot(context), angle, target)
     return dict(start_angle_rad=float(angle), start_turns_above_seat=float(angle / (2 * np.pi)),
                 start_height_m=float(z0),
-                estimate_error=[float(v) for v in seen - truth])
+                estimate_error=[float(v) for v in seen.vector() - truth])
 
 
 def FromDemonstration(config: ScrewConfig, estimate, truth=None):
@@ -177,15 +179,16 @@ def FromDemonstration(config: ScrewConfig, estimate, truth=None):
     stands at the true axis (the synthesizer's, or the estimate for a
     recording), the policy's bolt estimate is the demonstrated axis, and the
     target is the demonstrated number of turns (tightening), or the seat when
-    the thread ends first. The nut's yaw on the bolt is the robot's own
-    perception: its error is drawn as configured."""
+    the thread ends first. The nut's height and yaw on the bolt are the
+    robot's own perception: NaN in the estimate, the truth plus the errors
+    drawn as configured at reset."""
     truth = truth or estimate
     scene = dataclasses.replace(config.scene, bolt_xy=[float(v) for v in truth.end.position[:2]])
     turns = abs(float(estimate.turns))
     config = dataclasses.replace(config, scenario=dataclasses.replace(config.scenario, scene=scene),
                         target_turns=turns if turns < scene.thread_turns - 1.0 else None)
-    error = estimate.end.position[:2] - truth.end.position[:2]
-    return config.validate(), dict(bolt_xy_error=(float(error[0]), float(error[1])))
+    x, y = (float(v) for v in estimate.end.position[:2])
+    return config.validate(), dict(estimate=ScrewEstimate(np.array([x, y, np.nan]), np.nan))
 
 
 def ScrewRecord(task: ScrewDiagram, context, drawn: dict) -> dict:

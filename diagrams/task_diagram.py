@@ -40,6 +40,21 @@ def SetEstimate(task: TaskDiagram, context, estimate) -> None:
         task.estimate_parameter).SetFromVector(estimate.vector())
 
 
+def GivenEstimate(drawn, given=None):
+    """The Estimate a task's reset tells its policy: ``given`` (the reset's
+    ``estimate``, of ``drawn``'s type) where it has a value and ``drawn``
+    (the truth plus the errors drawn at reset) where it has none: None gives
+    none, a NaN component none of that component (e.g. the nut's yaw, which
+    a demonstration does not show). ValueError for another type."""
+    if given is None:
+        return drawn
+    if type(given) is not type(drawn):
+        raise ValueError(f"estimate must be a {type(drawn).__name__}, not a "
+                         f"{type(given).__name__}")
+    v = given.vector()
+    return type(drawn).from_vector(np.where(np.isnan(v), drawn.vector(), v))
+
+
 def GetEstimate(task: TaskDiagram, context, estimate_type):
     """The Estimate that the task's policy holds in the root ``context``."""
     system = task.estimate_system

@@ -63,8 +63,12 @@ class TaskSpec:
     tag: str
     #: make(config, meshcat=None, **options) -> TaskDiagram
     make: Callable
-    #: reset(task_diagram, config, context, rng, **options) -> dict of what was drawn;
-    #: it sets the task's Estimate through diagrams.task_diagram.SetEstimate.
+    #: reset(task_diagram, config, context, rng, estimate=None, **options) -> dict of
+    #: what else was drawn. It tells the policy the truth plus the errors it draws, or
+    #: ``estimate`` (an estimate_type) where that gives a value
+    #: (diagrams.task_diagram.GivenEstimate), through diagrams.task_diagram.SetEstimate;
+    #: the episode runner records it as ``estimate`` (its vector), the reset option
+    #: that, with the seed and the config, reproduces the episode.
     reset: Callable
     #: record(task_diagram, context, drawn) -> dict of task-specific results
     record: Callable
@@ -74,6 +78,12 @@ class TaskSpec:
     #: The dataclass of what the task's policy is told at reset (``vector()``,
     #: ``from_vector()``): one numeric parameter of one system of its diagram.
     estimate_type: type
+    #: The reset's options besides ``estimate`` (which every task's reset takes):
+    #: e.g. pick-and-place's ``layout``, the truth a demonstration lays out.
+    reset_options: tuple = ()
+    #: (old option, what to give now) of the reset's renamed options: refused,
+    #: naming the new one (check_reset_options).
+    renamed_reset: tuple = ()
     #: The shipped scenario (a YAML file of config_type, tagged ``!tag``).
     scenario_file: Path
     #: The config fields that --pose-error (m, disk radius) and --yaw-error
@@ -126,13 +136,15 @@ TASKS = {
         tag="PickAndPlace", make=pick_and_place.MakePickAndPlace,
         reset=pick_and_place.ResetPickAndPlace, record=pick_and_place.PickAndPlaceRecord,
         from_demonstration=pick_and_place.FromDemonstration,
-        estimate_type=pick_and_place.PickAndPlaceEstimate,
+        estimate_type=pick_and_place.PickAndPlaceEstimate, reset_options=("layout",),
+        renamed_reset=(("estimates", "estimate (a PickAndPlaceEstimate)"),),
         scenario_file=SCENARIOS / "pick_and_place.yaml", info=_PICK_INFO, order=0),
     "peg_in_hole": TaskSpec(
         name="peg_in_hole", config_type=peg_in_hole.PegInHoleConfig, tag="PegInHole",
         make=peg_in_hole.MakePegInHole, reset=peg_in_hole.ResetPegInHole,
         record=peg_in_hole.PegInHoleRecord, from_demonstration=peg_in_hole.FromDemonstration,
         estimate_type=peg_in_hole.PegInHoleEstimate,
+        renamed_reset=(("hole_error", "estimate=PegInHoleEstimate(dx, dy, 0, dyaw)"),),
         scenario_file=SCENARIOS / "peg_in_hole.yaml",
         error_fields=("hole_xy_error", "hole_yaw_error"), info=_PEG_INFO,
         observation_port="observations",
@@ -143,6 +155,8 @@ TASKS = {
         name="screw", config_type=screw.ScrewConfig, tag="Screw", make=screw.MakeScrew,
         reset=screw.ResetScrew, record=screw.ScrewRecord,
         from_demonstration=screw.FromDemonstration, estimate_type=screw.ScrewEstimate,
+        renamed_reset=(("bolt_xy_error", "estimate=ScrewEstimate([x, y, nan], nan), the "
+                                         "bolt's estimated axis (m, W)"),),
         scenario_file=SCENARIOS / "screw.yaml", info=_SCREW_INFO,
         renamed=(("grasp_force", "squeeze_force"),), order=2),
 }
@@ -191,6 +205,25 @@ def check_renamed_keys(task: str, path=None, data=None) -> None:
         if isinstance(key, yaml.ScalarNode) and key.value in renamed:
             raise ValueError(f"{path or 'YAML'}: {key.value} is now {renamed[key.value]} "
                              f"(rename the key; {TASKS[task].config_type.__name__})")
+
+
+def check_reset_options(task: str, options: dict) -> None:
+    """Refuse reset options that ``task``'s reset does not take (ValueError,
+    one line): a renamed one (TaskSpec.renamed_reset) naming what to give
+    now, an unknown one naming those it takes, an ``estimate`` of another
+    type than its TaskSpec.estimate_type."""
+    spec = TASKS[task]
+    renamed = dict(spec.renamed_reset)
+    takes = ("estimate",) + tuple(spec.reset_options)
+    for key, value in options.items():
+        if key in renamed:
+            raise ValueError(f"{task} reset option {key} is now {renamed[key]}")
+        if key not in takes:
+            raise ValueError(f"{task} reset takes no option {key!r} (it takes {', '.join(takes)})")
+    estimate = options.get("estimate")
+    if estimate is not None and not isinstance(estimate, spec.estimate_type):
+        raise ValueError(f"{task} reset option estimate must be a "
+                         f"{spec.estimate_type.__name__}, not a {type(estimate).__name__}")
 
 
 def task_of_file(path) -> str:

@@ -16,8 +16,8 @@ from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.peg_in_hole import PegInHoleEstimate
 from diagrams.peg_in_hole_baselines import NominalPolicy
 from diagrams.scenario import Scenario
-from diagrams.task_diagram import (FinishTaskDiagram, GetEstimate, SetEstimate, TaskDiagram,
-                                   draw_estimate_error, require)
+from diagrams.task_diagram import (FinishTaskDiagram, GetEstimate, GivenEstimate, SetEstimate,
+                                   TaskDiagram, draw_estimate_error, require)
 from diagrams.tasks import SCENARIOS, TASKS, InfoPort, TaskSpec, load_task_config, ordered
 from models.scenes.peg_hole import PegHoleScene, X_PegP, X_WH
 from systems.control.body_frame_pose import BodyFramePose
@@ -80,9 +80,8 @@ def MakeToy(config, meshcat=None):
 def ResetToy(task, config, context, rng, estimate=None):
     ResetCompliant(task.stack, context, config.scenario.robot.q0)
     dx, dy, dyaw = draw_estimate_error(config.pose_error, config.yaw_error, rng)
-    estimate = estimate or PegInHoleEstimate(dx, dy, 0.0, dyaw)
-    SetEstimate(task, context, estimate)
-    return dict(hole_error=[estimate.dx, estimate.dy, estimate.dyaw])
+    SetEstimate(task, context, GivenEstimate(PegInHoleEstimate(dx, dy, 0.0, dyaw), estimate))
+    return {}
 
 
 def ToyRecord(task, context, drawn=None):
@@ -124,9 +123,9 @@ def test_run_task_serves_the_toy_task(toy, tmp_path):
     assert all(r["reason"] == "horizon" and not r["success"] for r in records)
     # The drawn estimate errors lie in the disk and the yaw bound the flags set.
     for r in records:
-        dx, dy, dyaw = r["hole_error"]
-        assert np.hypot(dx, dy) <= 0.004 and abs(dyaw) <= 0.1
-    assert records[0]["hole_error"] != records[1]["hole_error"]
+        dx, dy, dz, dyaw = r["estimate"]
+        assert np.hypot(dx, dy) <= 0.004 and dz == 0.0 and abs(dyaw) <= 0.1
+    assert records[0]["estimate"] != records[1]["estimate"]
 
 
 def test_export_diagram_serves_the_toy_task(toy, tmp_path):
@@ -195,8 +194,8 @@ def test_reproduce_from_python_and_the_app_serve_the_toy_task(toy, tmp_path):
     # not an error drawn from the scenario's 4 mm disk.
     est = pipeline.task_parameters(pipeline.as_read(demo), "peg_in_hole", frame)
     expected = est.hole.position[:2] - to_world(truth, frame).hole.position[:2]
-    np.testing.assert_allclose(result.episode["hole_error"][:2], expected, atol=1e-12)
-    assert result.episode["hole_error"][2] == 0.0
+    np.testing.assert_allclose(result.episode["estimate"][:2], expected, atol=1e-12)
+    assert result.episode["estimate"][2:] == [0.0, 0.0]
     path = write_csv(demo, tmp_path / "peg.csv")
     out = tmp_path / "r.json"
     assert reproduce.main([str(path), "--task", "toy", "--plan-only", "--json", str(out)]) == 0
@@ -214,6 +213,79 @@ def test_the_estimate_is_one_numeric_parameter_of_every_task():
         got = GetEstimate(task, context, spec.estimate_type)
         np.testing.assert_array_equal(got.vector(), np.arange(1.0, n + 1), err_msg=name)
         assert len(fields) >= 2, name
+
+
+@pytest.fixture(scope="module")
+def episodes():
+    """One episode of every registered task (its shipped scenario with estimate errors of
+    4 mm and 0.05 rad), reset only."""
+    from diagrams.episode import TaskEpisode
+    from frontend.runtime import WithErrors
+    return {name: TaskEpisode(name, WithErrors(name, load_task_config(name), 0.004, 0.05))
+            for name in TASKS}
+
+
+def _state(episode):
+    """The continuous and discrete state and the numeric parameters now."""
+    c = episode.context
+    return np.concatenate([c.get_continuous_state_vector().CopyToVector()] +
+                          [c.get_discrete_state(i).value() for i in range(c.num_discrete_state_groups())] +
+                          [c.get_numeric_parameter(i).value() for i in range(c.num_numeric_parameter_groups())])
+
+
+def test_every_task_records_the_estimate_it_told_and_that_option_reproduces_the_reset(episodes):
+    """Every task's reset takes ``estimate`` (its Estimate) and the runner records the
+    one its policy was told as ``estimate``: given back on the same seed, the reset is
+    the same, state and parameters, and what it drew (its draws stay in order)."""
+    for name, episode in episodes.items():
+        spec = TASKS[name]
+        episode.reset(11)
+        drawn, state = episode.drawn, _state(episode)
+        told = spec.estimate_type.from_vector(drawn["estimate"])
+        np.testing.assert_array_equal(
+            GetEstimate(episode.task, episode.context, spec.estimate_type).vector(),
+            drawn["estimate"], err_msg=name)
+        episode.reset(12)
+        assert not np.array_equal(_state(episode), state), name      # another seed: another start
+        episode.reset(11, estimate=told)
+        assert episode.drawn == drawn, name
+        np.testing.assert_array_equal(_state(episode), state, err_msg=name)
+
+
+def test_a_given_estimate_replaces_the_drawn_one_where_it_gives_a_value(episodes):
+    """A demonstration shows the screw's bolt axis but not the nut's height or yaw: an
+    estimate with those NaN tells the policy the given x, y and the drawn height and yaw,
+    and the seed draws the same start (the error is still drawn, in order)."""
+    from diagrams.screw import ScrewEstimate
+    episode = episodes["screw"]
+    episode.reset(4)
+    drawn = episode.drawn
+    episode.reset(4, estimate=ScrewEstimate(np.array([0.51, -0.02, np.nan]), np.nan))
+    assert episode.drawn["start_angle_rad"] == drawn["start_angle_rad"]
+    assert episode.drawn["estimate"] == [0.51, -0.02, *drawn["estimate"][2:]]
+    # Peg-in-hole's estimate is the hole's error: a full one replaces the drawn one.
+    episode = episodes["peg_in_hole"]
+    episode.reset(4, estimate=PegInHoleEstimate(0.003, -0.001, 0.0, 0.02))
+    assert episode.drawn["estimate"] == [0.003, -0.001, 0.0, 0.02]
+
+
+def test_old_and_unknown_reset_options_are_refused_in_one_line_naming_the_new(episodes):
+    from diagrams.gym_env import TaskEnv
+    from diagrams.screw import ScrewEstimate
+    cases = {"peg_in_hole": ("hole_error", "estimate=PegInHoleEstimate"),
+             "screw": ("bolt_xy_error", "estimate=ScrewEstimate"),
+             "pick_and_place": ("estimates", "estimate")}
+    for name, (old, new) in cases.items():
+        with pytest.raises(ValueError, match=rf"^{name} reset option {old} is now {new}") as e:
+            episodes[name].reset(0, **{old: [0.0, 0.0, 0.0]})
+        assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match=r"takes no option 'layout' \(it takes estimate\)"):
+        episodes["screw"].reset(0, layout=None)
+    with pytest.raises(ValueError, match="must be a PegInHoleEstimate, not a ScrewEstimate"):
+        episodes["peg_in_hole"].reset(0, estimate=ScrewEstimate())
+    env = TaskEnv("screw", load_task_config("screw"))      # the gym env passes its options on
+    with pytest.raises(ValueError, match="bolt_xy_error is now"):
+        env.reset(seed=0, options=dict(bolt_xy_error=(0.0, 0.0)))
 
 
 def test_a_scenario_file_of_one_task_given_to_another_is_refused_naming_the_tag(capsys):
