@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from apps.common import ArgumentParser, ResultsWriter, UsageError, positive_int, prepare_output, run_main, seed
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 DEFAULT_DATASETS = ("GunPoint", "BasicMotions", "JapaneseVowels", "synthetic")
 
@@ -44,7 +45,7 @@ def _synthetic(seed):
 PEERS = ("sktime", "aeon", "tslearn", "dtaidistance")
 
 
-def main_impl(argv=None) -> int:
+def build_parser():
     p = ArgumentParser(prog="python -m apps.bench_dtw", description=__doc__.split("\n\n")[0],
                        formatter_class=argparse.RawDescriptionHelpFormatter,
                        epilog="Data sets: names shipped with sktime (GunPoint, BasicMotions, JapaneseVowels, "
@@ -57,7 +58,27 @@ def main_impl(argv=None) -> int:
                    help="timed runs per library; the best is reported (default 3)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the synthetic set (default 0)")
     p.add_argument("--json", metavar="PATH", help="write {'results': [...]} to PATH")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("--dataset", "BasicMotions", "--library", "sktime"), "--repeats", ("0", "-1", "x",
+        "1.5")),
+    *bad_numbers(("--dataset", "BasicMotions", "--library", "sktime"), "--seed", ("-1", "x")),
+    *bad_numbers((), "--library", ("foo",)),
+    BadInput(("--dataset", "NoSuchSet"), "NoSuchSet", "--dataset unknown"),
+    BadInput(("--dataset", "{in}/Dims_TRAIN.ts"), "dimensions", "--dataset 1 vs 3000 dims",
+        subprocess=True),
+    BadInput(("--dataset", "{in}/Inf_TRAIN.ts"), "finite", "--dataset with inf"),
+    BadInput(("--dataset", "{in}/Missing_TRAIN.ts"), "missing", "--dataset with ?"),
+    *bad_outputs(("--dataset", "BasicMotions", "--library", "sktime"), "--json", ".json"),
+)
+
+
+def main_impl(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     from classification.archive import load_archive
     from classification.benchmark import available_peers, speed_benchmark

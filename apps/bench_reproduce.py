@@ -14,11 +14,12 @@ import time
 
 from apps.common import (ArgumentParser, ResultsWriter, UsageError, positive_int, prepare_output,
                          probability, run_main, seed)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 HELD_OUT_SEED = 910000       # training and the reliability study use seeds below 10000
 
 
-def main_impl(argv=None):
+def build_parser():
     from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE
     from frontend.runtime import DemonstratedTasks
     order = DemonstratedTasks()
@@ -31,7 +32,25 @@ def main_impl(argv=None):
                    help="comma-separated primitives (default all three)")
     p.add_argument("--min-confidence", type=probability, default=DEFAULT_MIN_CONFIDENCE)
     p.add_argument("--json", help="write the records and the summary as JSON")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--per-class", ("0", "x")),
+    BadInput(("--tasks", "juggle"), "--tasks", "--tasks unknown"),
+    BadInput(("--tasks", ""), "--tasks", "--tasks empty"),
+    *bad_outputs((), "--json", ".json"),
+    *bad_numbers(("--per-class", "1"), "--seed", ("-1", "x")),
+    *bad_numbers(("--per-class", "1"), "--min-confidence", ("1.5", "nan")),
+)
+
+
+def main_impl(argv=None):
+    from frontend.runtime import DemonstratedTasks
+    order = DemonstratedTasks()
+    args = build_parser().parse_args(argv)
     tasks = [t.strip() for t in args.tasks.split(",")]
     if not tasks or any(t not in order for t in tasks):
         raise UsageError(f"--tasks {args.tasks!r}: choose from {','.join(order)}")

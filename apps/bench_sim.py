@@ -25,6 +25,7 @@ import numpy as np
 
 from diagrams import step_profile
 from apps.common import ArgumentParser, checked, float_in, prepare_output, run_main, write_json
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 
 def _scenario(config, p_HP, seconds, action, profile=None):
@@ -87,7 +88,7 @@ def _profiled_scenario(config, p_HP, seconds, action):
     return out
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.bench_sim", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seconds", type=float_in(0.13, 600.0, "s"), default=2.0,
@@ -100,7 +101,23 @@ def main_impl(argv=None):
     p.add_argument("--profile", action="store_true",
                    help="also report where each tick's time goes (ms per tick)")
     p.add_argument("--json", metavar="PATH")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--seconds", ("0", "-1", "inf", "x")),
+    *bad_numbers((), "--preset", ("loose",)),
+    *bad_numbers((), "--wall-contact", ("foo",)),
+    *bad_numbers((), "--top-contact", ("foo",)),
+    BadInput(("--profile", "yes"), "unrecognized", "--profile takes no value"),
+    *bad_outputs((), "--json", ".json"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     prepare_output(args.json, "--json", suffixes=(".json",))
     from diagrams.scenario import Scenario
     from diagrams.station import MakeStation

@@ -14,28 +14,38 @@ Example::
 Exit status 0, or 2 on bad input (before any work).
 """
 
-import argparse
 import math
 import sys
 import warnings
 
 import numpy as np
 
-from apps.common import UsageError, run_main, write_json
+from apps.common import (ArgumentParser, BadInput, bad_numbers, bad_outputs, float_in, positive_int,
+                         prepare_output, run_main, seed, write_json)
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog="python -m apps.bench_task_parameters",
-                                description="Errors of the task parameters taken from synthesized demonstrations "
-                                            "(pick/place poses, hole, screw axis and turns) against the "
-                                            "synthesizer's truth.")
-    p.add_argument("--seed", type=int, default=4242, help="seed of the demonstrations (default 4242)")
-    p.add_argument("--n", type=int, default=40, help="demonstrations per primitive (default 40)")
-    p.add_argument("--mocap-dropout-rate", type=float, default=0.0, metavar="RATE",
-                   help="mean number of motion-capture dropouts (held poses, 0.1-0.5 s) per demonstration "
-                        "(default 0, as the classification data)")
+    p = ArgumentParser(prog="python -m apps.bench_task_parameters",
+                       description="Errors of the task parameters taken from synthesized demonstrations "
+                                   "(pick/place poses, hole, screw axis and turns) against the "
+                                   "synthesizer's truth.")
+    p.add_argument("--seed", type=seed, default=4242, help="seed of the demonstrations (default 4242)")
+    p.add_argument("--n", type=positive_int, default=40, help="demonstrations per primitive (default 40)")
+    p.add_argument("--mocap-dropout-rate", type=float_in(0.0, 100.0), default=0.0, metavar="RATE",
+                   help="mean number of motion-capture dropouts (held poses, 0.1-0.5 s) per demonstration, "
+                        "0 to 100 (default 0, as the classification data)")
     p.add_argument("--json", metavar="PATH", help="write the errors per demonstration to PATH")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--seed", ("-1", "x")),
+    *bad_numbers((), "--n", ("0", "-3", "1.5")),
+    *bad_numbers((), "--mocap-dropout-rate", ("-1", "nan", "1e9")),
+    *bad_outputs(("--n", "1"), "--json", ".json"),
+)
 
 
 def _pose_errors(got, true):
@@ -59,10 +69,9 @@ def _errors(task, got, true):
     return e
 
 
-def main(argv=None):
+def main_impl(argv=None):
     args = build_parser().parse_args(argv)
-    if args.n < 1 or args.mocap_dropout_rate < 0:
-        raise UsageError("--n must be >= 1 and --mocap-dropout-rate >= 0")
+    json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     from classification.labels import LABELS as TASKS
     from classification.schema import DemonstrationWarning
     from classification.validation import validate
@@ -88,10 +97,14 @@ def main(argv=None):
         out["tasks"][task] = {"errors": stats, "failures": failures, "per_demonstration": rows}
         print(f"{task}: {len(rows)} of {args.n} extracted; " +
               ", ".join(f"{k} median {s['median']:.4f} max {s['max']:.4f}" for k, s in stats.items()))
-    if args.json:
-        write_json(args.json, out)
+    if json_path:
+        write_json(json_path, out)
     return 0
 
 
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
 if __name__ == "__main__":
-    sys.exit(run_main(main))
+    sys.exit(main())

@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 from apps.common import ArgumentParser, UsageError, input_file, positive_int, prepare_output, run_main, write_json
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 #: the shared real footage (docs/video.md), next to the project's checkout
 SHARED_VIDEO = Path(__file__).resolve().parents[2] / "shared" / "media" / "human_hand_video.mp4"
@@ -44,6 +45,25 @@ def build_parser():
     p.add_argument("--frames", type=positive_int, metavar="N", help="only the first N frames")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/nothere.yaml"), "--camera-calibration",
+        "--camera-calibration not there"),
+    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal_fx.yaml"), "cal_fx",
+        "--camera-calibration fx < 0"),
+    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml", "--depth", "{in}/nothere"),
+        "--depth", "--depth not there"),
+    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml", "--depth", "{in}/afile"),
+        "--depth", "--depth a file"),
+    *bad_numbers(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml"), "--frames", ("0",
+        "x")),
+    BadInput(("{in}/nothere.avi", "--camera-calibration", "{in}/cal.yaml"), "nothere.avi",
+        "VIDEO not there"),
+    *bad_outputs(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml"), "--json", ".json"),
+)
 
 
 def main_impl(argv=None):

@@ -34,6 +34,7 @@ import sys
 
 from apps.common import (ArgumentParser, UsageError, finite_float, input_file, positive_float, positive_int,
                          prepare_output, run_main, write_json)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
@@ -76,6 +77,54 @@ def build_parser():
     p.add_argument("--plot", metavar="PNG", help="draw the corners and the reprojected board on the table view")
     p.add_argument("--json", metavar="PATH", help="write a summary as JSON")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml"),
+        "IMAGE", "no views"),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/nothere.avi"), "nothere.avi", "--video not there"),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi", "{in}/a.png"), "IMAGE", "IMAGE files and --video"),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--every", ("0", "x")),
+    *bad_numbers(("--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml", "--video",
+        "{in}/clip.avi"), "--board", ("9", "2x6", "axb")),
+    *bad_numbers(("--board", "5x4", "--marker", "0.02", "--out", "{out}/c.yaml", "--video",
+        "{in}/clip.avi"), "--square", ("0", "-0.03", "nan")),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--out", "{out}/c.yaml", "--video",
+        "{in}/clip.avi"), "--marker", ("0", "x")),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.04", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--marker", "--marker larger than --square"),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi", "--dictionary", "DICT_NONE"), "--dictionary",
+        "--dictionary unknown", needs_video=True),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi", "--table-view", "99"), "--table-view",
+        "--table-view beyond the views", needs_video=True),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--table-view", ("x",)),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi", "--board-pose", "0", "0", "0"), "--board-pose",
+        "--board-pose of 3 numbers"),
+    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi", "--board-pose", "0", "0", "0", "0", "0", "nan"), "--board-pose",
+        "--board-pose with nan"),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--min-corners", ("0", "x")),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--max-blur", ("0", "inf")),
+    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--max-view-error", ("-1", "nan")),
+    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--video",
+        "{in}/clip.avi"), "--out", ".yaml"),
+    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--plot", ".png"),
+    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+        "--video", "{in}/clip.avi"), "--json", ".json"),
+)
 
 
 def main_impl(argv=None):

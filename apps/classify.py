@@ -28,9 +28,9 @@ from pathlib import Path
 
 from apps.common import (EXIT_USAGE, ArgumentParser, UsageError, input_file, nonnegative_int, positive_int,
                          prepare_output, probability, run_main, seed, write_json)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 EXIT_BAD_INPUT = EXIT_USAGE
-BadInput = UsageError  # the name this app used before apps.common had the convention
 
 
 def _progress(enabled):
@@ -52,9 +52,9 @@ def _load_data(path, max_gap, synthetic_seed=None):
             try:
                 n = int(str(path).split(":", 1)[1])
             except ValueError:
-                raise BadInput(f"--data {path}: expected synthetic or synthetic:N") from None
+                raise UsageError(f"--data {path}: expected synthetic or synthetic:N") from None
             if n < 1:
-                raise BadInput(f"--data {path}: N must be >= 1")
+                raise UsageError(f"--data {path}: N must be >= 1")
         return clean(synthesize_dataset(n, seed=synthetic_seed or 0), max_gap=max_gap)
     return read_dataset(path, max_gap=max_gap)
 
@@ -69,7 +69,7 @@ def cmd_synthesize(args):
     if args.format == "npz":
         out = prepare_output(args.out, "--out", suffixes=(".npz",))
         if out.exists():
-            raise BadInput(f"--out {out} exists")
+            raise UsageError(f"--out {out} exists")
     else:
         out = prepare_output(args.out, "--out", kind="dir", must_be_empty=True)
     prepare_output(args.json, "--json", suffixes=(".json",))
@@ -96,18 +96,18 @@ def cmd_evaluate(args):
     if methods:
         bad = [m for m in methods if m not in EVAL_METHODS]
         if bad:
-            raise BadInput(f"unknown method(s) {bad}; choose from {list(EVAL_METHODS)}")
+            raise UsageError(f"unknown method(s) {bad}; choose from {list(EVAL_METHODS)}")
     if args.test:
         args.splits = min(args.splits, 2)
     ds = _load_data(args.data, args.max_gap, args.seed)
     classes = sorted({str(v) for v in ds.labels})
     if len(classes) < 2:
-        raise BadInput(f"--data {args.data}: one class ({classes[0]}); the evaluation needs at least two")
+        raise UsageError(f"--data {args.data}: one class ({classes[0]}); the evaluation needs at least two")
     try:
         res = evaluate(ds, n_splits=args.splits, seed=args.seed, methods=methods,
                        n_per_class=args.test_per_class, progress=_progress(not args.quiet), test_mode=args.test)
     except ValueError as e:
-        raise BadInput(str(e)) from None
+        raise UsageError(str(e)) from None
     res["data"] = str(args.data)
     res["command"] = " ".join(["python -m apps.classify"] + sys.argv[1:]) if args.argv is None else \
         " ".join(["python -m apps.classify"] + list(args.argv))
@@ -145,13 +145,13 @@ def cmd_train(args):
     from classification.model_io import save_model
 
     if args.method not in METHODS:
-        raise BadInput(f"unknown method {args.method!r}")
+        raise UsageError(f"unknown method {args.method!r}")
     prepare_output(args.out, "--out", suffixes=(".npz",))
     prepare_output(args.json, "--json", suffixes=(".json",))
     ds = _load_data(args.data, args.max_gap, args.seed)
     labels = np.array([str(v) for v in ds.labels])
     if len(set(labels.tolist())) < 2:
-        raise BadInput(f"--data {args.data}: need at least two classes")
+        raise UsageError(f"--data {args.data}: need at least two classes")
     clf = make_classifier(args.method, random_state=args.seed)
     clf.fit(to_sktime_panel(ds.series), labels)
     save_model(args.out, args.method, clf, ds.series, labels, seed=args.seed, extra={"data": str(args.data)})
@@ -176,7 +176,7 @@ def cmd_predict(args):
         input_file(args.model, "--model", kind="model")
         meta, _ = read_meta(args.model)  # refuses foreign files before re-fitting
         if meta["channels"] != list(CHANNELS):
-            raise BadInput(f"--model {args.model}: trained on {len(meta['channels'])} channels "
+            raise UsageError(f"--model {args.model}: trained on {len(meta['channels'])} channels "
                            f"({', '.join(meta['channels'][:3])}, ...), demonstrations have the {len(CHANNELS)} "
                            f"channels {CHANNELS[0]}, ..., {CHANNELS[-1]}")
         if not args.quiet:
@@ -209,17 +209,17 @@ def cmd_benchmark(args):
     methods = args.method or list(ARCHIVE_METHODS)
     bad = [m for m in methods if m not in ARCHIVE_METHODS]
     if bad:
-        raise BadInput(f"unknown method(s) {bad}; choose from {list(ARCHIVE_METHODS)}")
+        raise UsageError(f"unknown method(s) {bad}; choose from {list(ARCHIVE_METHODS)}")
     names = list(args.dataset)
     if "all" in names:
         if len(names) > 1:
-            raise BadInput("--dataset all stands alone (it means every classification data set sktime ships)")
+            raise UsageError("--dataset all stands alone (it means every classification data set sktime ships)")
         names = classification_archive_names()
     for name in names:  # fail before any work
         try:
             load_archive(name)
         except DemonstrationError as e:
-            raise BadInput(f"--dataset {e}") from None
+            raise UsageError(f"--dataset {e}") from None
     res = archive_benchmark(names, methods, seed=args.seed, progress=_progress(not args.quiet))
     for r in res:
         pub = f"  published {r['published']:.3f}" if r.get("published") is not None else ""
@@ -316,6 +316,169 @@ def build_parser():
     common(b, data=False)
     b.set_defaults(func=cmd_benchmark)
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("synthesize", "--out", "{out}/s"), "--n-per-class", ("0", "-1", "abc", "1.5")),
+    *bad_numbers(("synthesize", "--out", "{out}/s", "--n-per-class", "1"), "--seed", ("-5", "abc",
+        "1099511627776", "1e3")),
+    *bad_numbers(("synthesize", "--out", "{out}/s", "--n-per-class", "1"), "--left-handed-fraction",
+        ("2", "-0.1", "nan", "inf", "x")),
+    *bad_numbers(("synthesize", "--out", "{out}/s"), "--format", ("xml",)),
+    BadInput(("synthesize", "--out", "{in}/nonempty"), "--out", "--out not empty"),
+    BadInput(("synthesize", "--out", "{in}/afile"), "--out", "--out is a file"),
+    BadInput(("synthesize", "--out", "{in}/afile/s"), "--out", "--out under a file"),
+    BadInput(("synthesize", "--out", "/proc/d2a/s"), "--out", "--out in /proc"),
+    BadInput(("synthesize", "--format", "npz", "--out", "{out}/s.csv"), "--out", "npz --out .csv"),
+    BadInput(("synthesize", "--format", "npz", "--out", "{in}/notnpz.npz"), "--out",
+        "npz --out exists"),
+    *bad_outputs(("synthesize", "--out", "{out}/s", "--n-per-class", "1"), "--json", ".json"),
+    *bad_numbers(("evaluate", "--data", "synthetic:3", "--test", "--quiet"), "--test-per-class",
+        ("0", "-2", "x")),
+    *bad_numbers(("evaluate", "--data", "synthetic:3", "--test", "--quiet"), "--splits", ("-3", "0",
+        "1.5")),
+    *bad_numbers(("evaluate", "--data", "synthetic:3", "--test", "--quiet"), "--max-gap", ("-1",
+        "x")),
+    BadInput(("evaluate", "--data", "{in}/missing"), "missing", "--data missing"),
+    *bad_numbers(("evaluate",), "--data", ("synthetic:0", "synthetic:x")),
+    BadInput(("evaluate", "--data", "{in}/good.csv"), "good.csv", "--data a CSV file"),
+    BadInput(("evaluate", "--data", "{in}/notnpz.npz"), "notnpz.npz", "--data pickle as .npz"),
+    BadInput(("evaluate", "--data", "{in}/emptyfolder"), "emptyfolder", "--data empty folder"),
+    BadInput(("evaluate", "--data", "{in}/labelsbad"), "labels.csv", "labels.csv missing file"),
+    BadInput(("evaluate", "--data", "{in}/badset"), "a.csv", "--data with a bad CSV"),
+    BadInput(("evaluate", "--data", "{in}/oneclass"), "at least two", "--data one class"),
+    BadInput(("evaluate", "--data", "{in}/labelshead"), "file,label", "labels.csv bad header"),
+    BadInput(("evaluate", "--data", "{in}/npz_missing.npz", "--quiet"), "'values' missing",
+        "--data npz_missing.npz"),
+    BadInput(("evaluate", "--data", "{in}/npz_format.npz", "--quiet"), "format",
+        "--data npz_format.npz"),
+    BadInput(("evaluate", "--data", "{in}/npz_sizes.npz", "--quiet"), "sizes",
+        "--data npz_sizes.npz"),
+    BadInput(("evaluate", "--data", "{in}/npz_object.npz", "--quiet"), "npz_object",
+        "--data npz_object.npz"),
+    BadInput(("evaluate", "--data", "{in}/npz_inf.npz", "--quiet"), "infinite",
+        "--data npz_inf.npz"),
+    BadInput(("evaluate", "--data", "{in}/npz_channels.npz", "--quiet"), "channel",
+        "--data npz_channels.npz"),
+    BadInput(("evaluate", "--data", "synthetic:3", "--test", "--quiet", "--methods", "Foo"), "Foo",
+        "--methods Foo"),
+    BadInput(("evaluate", "--data", "{in}/good.csv", "--plots", "{in}/afile"), "--plots",
+        "--plots is a file"),
+    *bad_outputs(("evaluate", "--data", "synthetic:3", "--test", "--quiet"), "--json", ".json"),
+    BadInput(("train", "--data", "synthetic:2", "--method", "knn", "--out", "{out}/m.npz"),
+        "--method", "--method knn"),
+    BadInput(("train", "--data", "{in}/oneclass", "--method", "dtw", "--out", "{out}/m.npz"),
+        "two classes", "--data one class"),
+    BadInput(("train", "--data", "{in}/emptyfolder", "--method", "dtw", "--out", "{out}/m.npz"),
+        "emptyfolder", "--data empty folder"),
+    BadInput(("train", "--data", "synthetic:2", "--method", "dtw", "--quiet"), "--out",
+        "--out missing"),
+    *bad_outputs(("train", "--data", "synthetic:2", "--method", "dtw", "--quiet"), "--out", ".npz"),
+    BadInput(("predict", "{in}/nonnumber.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "line 3", "demo nonnumber.csv"),
+    BadInput(("predict", "{in}/inf.csv", "--model", "{in}/model_dtw.npz", "--json", "{out}/p.json",
+        "--quiet"), "infinite", "demo inf.csv"),
+    BadInput(("predict", "{in}/objnan.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "motion-capture", "demo objnan.csv"),
+    BadInput(("predict", "{in}/badheader.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "'t'", "demo badheader.csv"),
+    BadInput(("predict", "{in}/fewfields.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "fields", "demo fewfields.csv"),
+    BadInput(("predict", "{in}/onerow.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "too short", "demo onerow.csv"),
+    BadInput(("predict", "{in}/backwards.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "increasing", "demo backwards.csv"),
+    BadInput(("predict", "{in}/zeroquat.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "quaternion", "demo zeroquat.csv"),
+    BadInput(("predict", "{in}/empty.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "empty", "demo empty.csv"),
+    BadInput(("predict", "{in}/binary.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "not a text file", "demo binary.csv"),
+    BadInput(("predict", "{in}/pickle.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "pickle.csv", "demo pickle.csv"),
+    BadInput(("predict", "{in}/dupchannel.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "duplicate", "demo dupchannel.csv"),
+    BadInput(("predict", "{in}/unknownchannel.csv", "--model", "{in}/model_dtw.npz", "--json",
+        "{out}/p.json", "--quiet"), "elbow_y", "demo unknownchannel.csv"),
+    BadInput(("predict", "{in}/nothere.csv", "--json", "{out}/p.json"), "nothere.csv",
+        "demo missing"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_1ch.npz"), "channels", "--model model_1ch", subprocess=True),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_1ch_lying.npz"), "model_1ch_lying", "--model model_1ch_lying", subprocess=True),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_lengths.npz"), "model_lengths", "--model model_lengths"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_nan.npz"), "model_nan", "--model model_nan"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_method.npz"), "model_method", "--model model_method"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_params.npz"), "model_params", "--model model_params", subprocess=True),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_version.npz"), "version", "--model model_version"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model_pickle.npz"), "pickle", "--model model_pickle"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/model.json"), "model.json", "--model a JSON file"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/none.npz"), "none.npz", "--model missing"),
+    BadInput(("predict", "{in}/good.csv", "--json", "{out}/p.json", "--quiet", "--model",
+        "{in}/adir"), "adir", "--model a folder"),
+    *bad_numbers(("predict", "{in}/good.csv"), "--method", ("foo",)),
+    *bad_outputs(("predict", "{in}/good.csv", "--model", "{in}/model_dtw.npz"), "--json", ".json"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "{in}/Dims_TRAIN.ts"),
+        "dimensions", "--dataset Dims.ts", subprocess=True),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset",
+        "{in}/OneClass_TRAIN.ts"), "class", "--dataset OneClass.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset",
+        "{in}/Missing_TRAIN.ts"), "missing value", "--dataset Missing.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "{in}/Inf_TRAIN.ts"),
+        "finite", "--dataset Inf.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset",
+        "{in}/NoData_TRAIN.ts"), "@data", "--dataset NoData.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset",
+        "{in}/Binary_TRAIN.ts"), "Binary_TRAIN.ts", "--dataset Binary.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset",
+        "{in}/Lonely_TRAIN.ts"), "_TEST", "--dataset Lonely.ts"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "NoSuchSet"),
+        "NoSuchSet", "--dataset unknown name"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "all", "GunPoint"),
+        "stands alone", "--dataset all with a name"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "Tecator"),
+        "regression", "--dataset a regression set"),
+    BadInput(("benchmark", "--quiet", "--json", "{out}/b.json", "--dataset", "BasicMotions",
+        "--method", "foo"), "foo", "--method foo"),
+    *bad_outputs(("benchmark", "--dataset", "BasicMotions"), "--json", ".json"),
+    BadInput(("nosuchcommand",), "nosuchcommand", "unknown subcommand"),
+    BadInput((), "required", "no subcommand"),
+    BadInput(("predict", "{in}/r2_fifo.csv", "--model", "{in}/model_dtw.npz", "--quiet"), "FIFO",
+        "r2: predict a FIFO CSV"),
+    BadInput(("predict", "{in}/r2_passwd.csv", "--model", "{in}/model_dtw.npz", "--quiet"),
+        "r2_passwd.csv", "r2: predict a link to a system file: its first line not echoed",
+        forbidden="SECRET"),
+    BadInput(("predict", "{in}/r2_long.csv", "--model", "{in}/model_dtw.npz", "--quiet"), "samples",
+        "r2: predict more than an hour at 120 Hz"),
+    BadInput(("evaluate", "--data", "{in}/r2_declared.npz", "--quiet"), "declare",
+        "r2: --data NPZ declaring 1e10 samples"),
+    BadInput(("predict", "{in}/good.csv", "--model", "{in}/r2_kernels.npz", "--quiet"),
+        "num_kernels", "r2: --model of 1e9 kernels"),
+    BadInput(("evaluate", "--data", "{in}/r2_complex.npz", "--quiet"), "complex",
+        "r2: --data NPZ of complex values"),
+    *bad_numbers(("evaluate", "--data", "synthetic:3", "--test", "--quiet"), "--seed", ("-1", "x")),
+    *bad_numbers(("train", "--data", "synthetic:2", "--method", "dtw", "--quiet", "--out",
+        "{out}/m.npz"), "--seed", ("-1",)),
+    *bad_numbers(("train", "--data", "synthetic:2", "--method", "dtw", "--quiet", "--out",
+        "{out}/m.npz"), "--max-gap", ("-1",)),
+    *bad_outputs(("train", "--data", "synthetic:2", "--method", "dtw", "--quiet", "--out",
+        "{out}/m.npz"), "--json", ".json"),
+    *bad_numbers(("predict", "{in}/good.csv", "--model", "{in}/model_dtw.npz", "--quiet"), "--seed",
+        ("-1",)),
+    *bad_numbers(("predict", "{in}/good.csv", "--model", "{in}/model_dtw.npz", "--quiet"),
+        "--max-gap", ("-1", "x")),
+    *bad_numbers(("benchmark", "--dataset", "BasicMotions", "--quiet"), "--seed", ("-1",)),
+)
 
 
 def main_impl(argv=None) -> int:

@@ -55,8 +55,11 @@ Adopting it, e.g. in an episode runner::
     def main(argv=None) -> int:
         return run_main(main_impl, argv)
 
-``tests/fuzz_apps.py`` holds the harness that checks an app against the convention: add
-the app's bad inputs to :func:`cases` there.
+Each app declares its bad inputs beside its parser: a module-level tuple ``BAD_INPUTS`` of
+:class:`BadInput` (helpers :func:`bad_numbers`, :func:`bad_outputs`), one or more for every
+option of its ``build_parser()``. ``tests/fuzz_apps.py`` holds the harness that runs them
+against the convention (its input files, the runner, the classification of outcomes);
+``tests/test_fuzz_apps.py`` fails for an app or an option without one.
 """
 
 from __future__ import annotations
@@ -190,6 +193,41 @@ def int_in(lo: int, hi: int):
 def length_m(lo: float = 0.0, hi: float = 1.0):
     """``type=`` for a length in metres, finite, in [lo, hi] (default [0, 1] m)."""
     return float_in(lo, hi, "m")
+
+
+# ---------------------------------------------------------------------------------------
+# bad inputs, declared by each app beside its parser (tests/fuzz_apps.py runs them)
+
+
+@dataclasses.dataclass(frozen=True)
+class BadInput:
+    """One command line an app must refuse: exit status 2, one line ``error: ...`` on
+    stderr that names ``culprit`` (case-insensitive), nothing written. In ``argv``,
+    ``{in}`` is the folder of the harness's input files (tests/fuzz_apps.make_inputs)
+    and ``{out}`` the case's own folder. ``subprocess``: run in a child process (a
+    regression could crash the interpreter); ``needs_video``: it opens a video (the
+    [video] extra); ``forbidden``: text that must not appear in the message."""
+    argv: tuple
+    culprit: str
+    what: str
+    subprocess: bool = False
+    needs_video: bool = False
+    forbidden: str = ""
+
+
+def bad_numbers(base, flag: str, values) -> list:
+    """``base`` with ``flag`` given each of ``values``, each refused naming the flag."""
+    return [BadInput((*base, flag, v), flag, f"{flag} {v}") for v in values]
+
+
+def bad_outputs(base, flag: str, suffix: str, culprit: str | None = None) -> list:
+    """The output ``flag`` pointed at four places that cannot take it: under a file, a
+    folder, /proc, a wrong suffix."""
+    c = culprit or flag
+    return [BadInput((*base, flag, "{in}/afile/x" + suffix), c, f"{flag} under a file"),
+            BadInput((*base, flag, "{in}/adir"), c, f"{flag} is a folder"),
+            BadInput((*base, flag, "/proc/d2a/x" + suffix), c, f"{flag} in /proc"),
+            BadInput((*base, flag, "{out}/x.wrongsuffix"), c, f"{flag} with a wrong suffix")]
 
 
 # ---------------------------------------------------------------------------------------

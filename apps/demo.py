@@ -15,6 +15,7 @@ from pathlib import Path
 
 from apps.common import (ArgumentParser, prepare_output, run_main, save_replay, seed,
                          start_meshcat, write_json)
+from apps.common import BadInput, bad_numbers
 
 DEMO_SEED = 900000          # synthetic training sets use seeds 0..99
 
@@ -35,13 +36,28 @@ def synthesize_demos(folder: Path, seed0: int):
     return out
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.demo", description=__doc__)
     p.add_argument("--out", default="out", help="folder for demonstrations, replays and JSON")
     p.add_argument("--seed", type=seed, default=DEMO_SEED,
                    help=f"seed of the first demonstration (default {DEMO_SEED})")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("--out", "{in}/afile"), "--out", "--out is a file"),
+    BadInput(("--out", "/proc/d2a/demo"), "--out", "--out in /proc"),
+    *bad_numbers((), "--seed", ("-4",)),
+    BadInput(("--host", "no.such.host.invalid", "--out", "{out}/d"), "--host",
+        "--host unresolvable"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     out = prepare_output(args.out, "--out", kind="dir")
     from classification.task_parameters import to_world
     from frontend import pipeline

@@ -34,6 +34,7 @@ import numpy as np
 
 from apps.common import (ArgumentParser, UsageError, checked, input_file, int_in, length_m, positive_int, prepare_output,
                          run_main, save_figure, seed, write_json)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 CONDITIONS = {"big_constant": ("big", "constant"), "big_decayed": ("big", "decayed"),
               "small_decayed": ("small", "decayed"), "small_constant": ("small", "constant")}
@@ -283,7 +284,7 @@ def curve(args):
     return 0
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.experiments", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="which", required=True)
@@ -320,7 +321,93 @@ def main_impl(argv=None):
     c.add_argument("--run", required=True, help="training run folder (with progress.csv)")
     c.add_argument("--bin", type=positive_int, default=1000, help="training steps per point")
     c.add_argument("--out", required=True, help="PNG path (a JSON is written beside it)")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--seeds", ("0", "-1")),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--sweep-seed", ("-1", "x", "4294967296")),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--steps", ("0", "x")),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--bins", ("0",)),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--envs", ("0",)),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--end-depth", ("-1",)),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--hole-xy-error", ("10",)),
+    BadInput(("fig63", "--out", "{in}/afile"), "--out", "fig63 --out is a file"),
+    BadInput(("fig63", "--seeds", "1", "--out", "{in}/evilfig63"), "config.yaml",
+        "fig63 meets a folder of pickles that is not a run"),
+    BadInput(("fig64", "--policy", "{in}/none.pt"), "none.pt", "fig64 --policy missing"),
+    BadInput(("fig64", "--policy", "{in}/pickle.pt", "--out", "{out}/f"), "pickle.pt",
+        "fig64 --policy a pickle"),
+    BadInput(("fig64", "--policy", "{in}/nohidden.pt", "--out", "{out}/f"), "hidden",
+        "fig64 --policy without hidden"),
+    BadInput(("fig64", "--policy", "{in}/badhidden.pt", "--out", "{out}/f"), "hidden",
+        "fig64 --policy with bad hidden"),
+    BadInput(("fig64", "--policy", "{in}/nohidden.pt", "--tries", "0"), "--tries",
+        "fig64 --tries 0"),
+    BadInput(("fig64", "--policy", "{in}/nohidden.pt", "--seed", "-1"), "--seed",
+        "fig64 --seed -1"),
+    BadInput(("curve", "--run", "{in}/emptyfolder", "--out", "{out}/c.png"), "--run",
+        "curve --run without progress"),
+    BadInput(("curve", "--run", "{in}/badprogress", "--out", "{out}/c.png"), "line 2",
+        "curve --run bad progress.csv"),
+    BadInput(("curve", "--run", "{in}/noepisodes", "--out", "{out}/c.png"), "no episodes",
+        "curve --run no episodes"),
+    BadInput(("curve", "--run", "{in}/evilrun", "--out", "{out}/c.png"), "progress.csv",
+        "curve --run pickled progress.csv"),
+    BadInput(("curve", "--run", "{in}/badprogress", "--bin", "0", "--out", "{out}/c.png"), "--bin",
+        "curve --bin 0"),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--num-cpus", ("0", "x")),
+    BadInput(("fig63", "--out", "{out}/f", "--envs", "4", "--num-cpus", "2"), "--num-cpus",
+        "fig63 trials larger than --num-cpus"),
+    *bad_numbers(("sweep", "{in}/sweep_ok.yaml", "--out", "{out}/sw"), "--num-cpus", ("0", "-1")),
+    BadInput(("sweep", "{in}/sweep_ok.yaml", "--address", "127.0.0.1:1", "--out", "{out}/sw"),
+        "--address", "sweep --address nobody listens"),
+    BadInput(("sweep", "{in}/sweep_ok.yaml", "--address", "head", "--out", "{out}/sw"), "--address",
+        "sweep --address without a port"),
+    BadInput(("fig63", "--out", "{out}/f", "--address", "127.0.0.1:99999"), "--address",
+        "fig63 --address bad port"),
+    BadInput(("sweep", "{in}/none.yaml", "--out", "{out}/sw"), "none.yaml", "sweep spec missing"),
+    BadInput(("sweep", "{in}/good.csv", "--out", "{out}/sw"), "good.csv", "sweep spec a CSV"),
+    BadInput(("sweep", "{in}/sweep_ok.yaml", "--out", "{in}/afile"), "--out", "sweep --out a file"),
+    BadInput(("sweep", "{in}/sweep_ok.yaml"), "--out", "sweep without --out"),
+    BadInput(("sweep", "{in}/sweep_ok.yaml", "--out", "{in}/evilsweep"), "config.yaml",
+        "sweep over a trial folder of pickles"),
+    BadInput(("sweep", "{in}/sweep_unknown.yaml", "--out", "{out}/sw"), "sede",
+        "sweep spec sweep_unknown"),
+    BadInput(("sweep", "{in}/sweep_seeds.yaml", "--out", "{out}/sw"), "seeds",
+        "sweep spec sweep_seeds"),
+    BadInput(("sweep", "{in}/sweep_field.yaml", "--out", "{out}/sw"), "td3.nope",
+        "sweep spec sweep_field"),
+    BadInput(("sweep", "{in}/sweep_type.yaml", "--out", "{out}/sw"), "td3.batch_size",
+        "sweep spec sweep_type"),
+    BadInput(("sweep", "{in}/sweep_base.yaml", "--out", "{out}/sw"), "learning_rate",
+        "sweep spec sweep_base"),
+    BadInput(("sweep", "{in}/sweep_name.yaml", "--out", "{out}/sw"), "../x",
+        "sweep spec sweep_name"),
+    BadInput(("sweep", "{in}/sweep_empty.yaml", "--out", "{out}/sw"), "grid",
+        "sweep spec sweep_empty"),
+    BadInput(("sweep", "{in}/sweep_broken.yaml", "--out", "{out}/sw"), "sweep_broken",
+        "sweep spec sweep_broken"),
+    BadInput(("sweep", "{in}/sweep_seed.yaml", "--out", "{out}/sw"), "seed",
+        "sweep spec sweep_seed"),
+    BadInput(("sweep", "{in}/sweep_value.yaml", "--out", "{out}/sw"), "friction",
+        "sweep spec sweep_value"),
+    *bad_outputs(("curve", "--run", "{in}/badprogress"), "--out", ".png"),
+    BadInput(("sweep", "{in}/r2_sweep_huge.yaml", "--out", "{out}/sw"), "grid",
+        "r2: sweep grid of 1e7 points"),
+    BadInput(("sweep", "{in}/r2_sweep_repeat.yaml", "--out", "{out}/sw"), "twice",
+        "r2: sweep grid value repeated"),
+    BadInput(("fig63", "--out", "{out}/f", "--start", "moon"), "--start", "fig63 --start moon"),
+    *bad_numbers(("fig63", "--out", "{out}/f"), "--horizon", ("0", "100001")),
+    *bad_numbers(("fig64", "--policy", "{in}/nohidden.pt", "--out", "{out}/f"), "--hole-xy-error",
+        ("10", "-0.1")),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     if args.which == "curve":
         out = prepare_output(args.out, "--out", suffixes=(".png", ".svg", ".pdf"))
         prepare_output(out.with_suffix(".json"), "--out")

@@ -18,6 +18,7 @@ import sys
 
 from apps.common import (ArgumentParser, UsageError, checked, input_file, nonnegative_int,
                          prepare_output, run_main)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 
 def names():
@@ -39,14 +40,33 @@ def build(name, scenario_file=None):
         MakeCompliantStation(scenario).diagram
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.export_diagram", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", help=f"which diagram: {', '.join(names())}")
     p.add_argument("--scenario", metavar="FILE.yaml", help="task config YAML to build from")
     p.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
     p.add_argument("--depth", type=nonnegative_int, default=1, help="Graphviz max depth (default 1)")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("screw", "--out", "{out}/d.dot"), "--depth", ("-1", "x")),
+    BadInput(("teleporter", "--out", "{out}/d.dot"), "teleporter", "unknown name"),
+    BadInput(("station", "--out", "{out}/d.dot", "--scenario", "{in}/scn_unknown.yaml"),
+        "scn_unknown", "--scenario of no task"),
+    *bad_outputs(("peg_in_hole",), "--out", ".dot"),
+    BadInput(("peg_in_hole", "--out", "{out}/d.dot", "--scenario", "{in}/r2_nan_xy.yaml"),
+        "block_xy", "r2: --scenario r2_nan_xy", subprocess=True),
+    BadInput(("peg_in_hole", "--out", "{out}/d.dot", "--scenario", "{in}/r2_huge_xy.yaml"),
+        "block_xy", "r2: --scenario r2_huge_xy", subprocess=True),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     if args.name not in names():
         raise UsageError(f"unknown diagram {args.name!r}; choose one of {names()}")
     out = prepare_output(args.out, "--out", suffixes=(".dot", ".svg", ".png"))

@@ -24,6 +24,7 @@ from apps.common import (EXIT_INTERRUPTED, ArgumentParser, UsageError, add_worke
                          check_workers, checked, float_in, input_file, length_m, positive_int,
                          prepare_output, run_main, save_replay, seed, serve_until_interrupted,
                          start_meshcat, write_json)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 
 def build_parser():
@@ -70,6 +71,48 @@ def build_parser():
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay (implies --meshcat)")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--episodes", ("0", "x")),
+    *bad_numbers((), "--hole-xy-error", ("10", "-0.1", "nan")),
+    *bad_numbers((), "--lam", ("1.5", "-0.1")),
+    *bad_numbers((), "--horizon", ("0", "-3", "x")),
+    *bad_numbers((), "--policy", (",",)),
+    BadInput(("--policy", "teleport"), "teleport", "--policy unknown"),
+    BadInput(("--policy", "residual:{in}/pickle.pt"), "pickle.pt", "--policy a pickle"),
+    BadInput(("--policy", "residual:{in}/nohidden.pt"), "nohidden.pt", "--policy without hidden"),
+    *bad_numbers((), "--preset", ("loose",)),
+    *bad_numbers((), "--grasp", ("glue",)),
+    *bad_numbers((), "--friction", ("sticky",)),
+    BadInput(("--scenario", "{in}/scn_history.yaml"), "history",
+        "--scenario observation history 0"),
+    BadInput(("--scenario", "{in}/scn_spiral.yaml"), "spiral", "--scenario spiral pitch < 0"),
+    BadInput(("--policy", "residual:{in}/badobs.pt"), "observation size",
+        "--policy bad observation size"),
+    BadInput(("--policy", "residual:{in}/shortnorm.pt"), "normalisation",
+        "--policy normalisation shorter than its observation"),
+    *bad_numbers((), "--top-contact", ("soft",)),
+    BadInput(("--scenario", "{in}/scn_tag.yaml"), "Glue", "--scenario bad tag"),
+    BadInput(("--policy", "nominal,spiral", "--record", "{out}/r.html"), "--record",
+        "--record two policies"),
+    *bad_outputs((), "--json", ".json"),
+    *bad_numbers((), "--workers", ("0", "x")),
+    BadInput(("--workers", "2", "--meshcat"), "--workers", "--workers 2 --meshcat"),
+    BadInput(("--episodes", "1", "--scenario", "{in}/r2_nan_xy.yaml"), "block_xy",
+        "r2: --scenario r2_nan_xy", subprocess=True),
+    BadInput(("--episodes", "1", "--scenario", "{in}/r2_huge_xy.yaml"), "block_xy",
+        "r2: --scenario r2_huge_xy", subprocess=True),
+    BadInput(("--episodes", "1", "--horizon", "1000000000"), "horizon", "r2: --horizon 1e9"),
+    BadInput(("--episodes", "1", "--policy", "residual:{in}/r2_nanweights.pt"), "r2_nanweights.pt",
+        "r2: --policy with NaN weights"),
+    *bad_numbers((), "--seed", ("-1", "x")),
+    *bad_numbers((), "--mixer", ("foo",)),
+    *bad_numbers((), "--wall-contact", ("soft",)),
+    BadInput(("--meshcat", "--host", "no.such.host.invalid"), "--host", "--host unresolvable"),
+)
 
 
 def load_residual(name):

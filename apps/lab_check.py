@@ -22,6 +22,7 @@ import sys
 from apps.common import (ArgumentParser, UsageError, add_hardware_arguments, checked,
                          hardware_scenario, input_file, length_m, positive_float,
                          report_safety_stop, run_main)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 
 def build_parser():
@@ -44,6 +45,23 @@ def build_parser():
                    help="seconds to wait for the first status (default 2)")
     p.add_argument("--json", metavar="PATH", help="write what was measured as JSON")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("teleport",), "step", "an unknown step"),
+    BadInput(("dry-run", "--task", "juggle"), "--task", "--task unknown"),
+    BadInput(("dry-run", "--scenario", "{in}/missing.yaml"), "--scenario", "--scenario missing"),
+    BadInput(("dry-run", "--scenario", "{in}/scn_old_squeeze.yaml", "--task", "screw"),
+        "squeeze_force", "--scenario the screw's old key grasp_force"),
+    BadInput(("dry-run", "--lcm-url", "http://x"), "--lcm-url", "--lcm-url not an LCM URL"),
+    *bad_numbers(("first-move",), "--duration", ("0", "-1", "nan")),
+    *bad_numbers(("first-move",), "--up", ("0.5", "-0.01")),
+    *bad_numbers(("first-move",), "--speed", ("0", "0.2")),
+    *bad_numbers(("first-move",), "--wait", ("0", "x")),
+    *bad_outputs(("dry-run",), "--json", ".json"),
+)
 
 
 def main_impl(argv=None):

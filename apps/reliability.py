@@ -23,14 +23,13 @@ Examples::
 Exit status 0, or 2 on bad input (checked before any work; nothing is written).
 """
 
-import argparse
-import os
 import sys
 import time
 import warnings
 from pathlib import Path
 
-from apps.common import UsageError, run_main, write_json
+from apps.common import (ArgumentParser, BadInput, UsageError, bad_numbers, bad_outputs, finite_float,
+                         positive_int, prepare_output, probability, run_main, seed, write_json)
 from d2a_io import atomic_open
 
 TRAIN_SEED = 0
@@ -38,7 +37,7 @@ NOISIER = dict(landmark_noise_xy=0.004, landmark_noise_z=0.015, mocap_noise_pos=
 
 
 def build_parser():
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="python -m apps.reliability",
         description="Are the default classifier's probabilities honest? Reliability diagram, expected "
                     "calibration error and the choice of a default --min-confidence, measured on synthetic "
@@ -46,16 +45,16 @@ def build_parser():
         epilog="The calibrated model is the one classification.probability_calibration.default_calibrated_model() returns; "
                "its temperature is cached under .cache/classification (or $D2A_CACHE_DIR). "
                "Exit status 2 on bad input, before any work.")
-    p.add_argument("--seed", type=int, default=1,
+    p.add_argument("--seed", type=seed, default=1,
                    help=f"seed of the held-out demonstrations (default 1; not {TRAIN_SEED}, the training seed)")
-    p.add_argument("--n-per-class", type=int, default=40, metavar="N",
+    p.add_argument("--n-per-class", type=positive_int, default=40, metavar="N",
                    help="held-out demonstrations per task and set (default 40: 240 in all)")
     p.add_argument("--method", default="minirocket", choices=("minirocket", "svm", "tsf", "dtw"),
                    help="classifier to calibrate (default minirocket, the default model of apps.classify predict)")
-    p.add_argument("--bins", type=int, default=10, help="confidence bins of the reliability table (default 10)")
-    p.add_argument("--target", type=float, default=0.99,
+    p.add_argument("--bins", type=positive_int, default=10, help="confidence bins of the reliability table (default 10)")
+    p.add_argument("--target", type=finite_float, default=0.99,
                    help="accuracy the accepted demonstrations must reach at the chosen min_confidence (default 0.99)")
-    p.add_argument("--default", type=float, default=None, metavar="C",
+    p.add_argument("--default", type=probability, default=None, metavar="C",
                    help="also report the sets at this threshold (default: classification.probability_calibration."
                         "DEFAULT_MIN_CONFIDENCE, the shipped default)")
     p.add_argument("--json", metavar="PATH", help="write the measured tables and the choice to PATH")
@@ -67,34 +66,27 @@ def build_parser():
     return p
 
 
-def _check_writable(path, suffixes=None):
-    if path is None:
-        return
-    p = Path(path)
-    if suffixes and p.suffix.lower() not in suffixes:
-        raise UsageError(f"{path}: expected one of {', '.join(suffixes)}")
-    if p.is_dir():
-        raise UsageError(f"{path} is a folder")
-    probe = p.parent
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK):
-        raise UsageError(f"cannot write {path}: {probe} is not a writable folder")
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("--test",), "--seed", ("-1", "x", "0")),
+    *bad_numbers(("--test",), "--n-per-class", ("0", "1.5")),
+    *bad_numbers(("--test",), "--method", ("rocket",)),
+    *bad_numbers(("--test",), "--bins", ("0", "-2")),
+    *bad_numbers(("--test",), "--target", ("1.5", "0", "nan")),
+    *bad_numbers(("--test",), "--default", ("2", "-0.5")),
+    *bad_outputs(("--test",), "--json", ".json"),
+    *bad_outputs(("--test",), "--plot", ".png"),
+)
 
 
 def _check_args(args):
     if args.seed == TRAIN_SEED:
         raise UsageError(f"--seed {TRAIN_SEED} is the training set's seed; held-out data needs another seed")
-    if args.n_per_class < 1:
-        raise UsageError("--n-per-class must be at least 1")
-    if args.bins < 1:
-        raise UsageError("--bins must be at least 1")
     if not 0.0 < args.target <= 1.0:
         raise UsageError("--target must be in (0, 1]")
-    if args.default is not None and not 0.0 <= args.default <= 1.0:
-        raise UsageError("--default must be in [0, 1]")
-    _check_writable(args.json, (".json",))
-    _check_writable(args.plot, (".png", ".svg", ".pdf"))
+    prepare_output(args.json, "--json", suffixes=(".json",))
+    prepare_output(args.plot, "--plot", suffixes=(".png", ".svg", ".pdf"))
 
 
 def _model(args, log):
@@ -194,7 +186,7 @@ def _plot(res, choice, path, title):
         plt.close(fig)
 
 
-def main(argv=None):
+def main_impl(argv=None):
     args = build_parser().parse_args(argv)
     _check_args(args)
     from classification.probability_calibration import DEFAULT_MIN_CONFIDENCE, choose_min_confidence
@@ -238,5 +230,9 @@ def main(argv=None):
     return 0
 
 
+def main(argv=None) -> int:
+    return run_main(main_impl, argv)
+
+
 if __name__ == "__main__":
-    sys.exit(run_main(main))
+    sys.exit(main())

@@ -10,6 +10,7 @@ import sys
 
 from apps.common import (ArgumentParser, float_in, length_m, prepare_output, run_main,
                          save_figure, seed, write_json)
+from apps.common import bad_numbers, bad_outputs
 
 
 def trace_episode(config, episode_seed):
@@ -53,14 +54,29 @@ def plot(record, trace, path):
     save_figure(fig, path)
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.screw_trace", description=__doc__)
     p.add_argument("--seed", type=seed, default=5, help="episode seed (default 5)")
     p.add_argument("--pose-error", type=length_m(0.0, 0.01), default=0.002, help="m")
     p.add_argument("--yaw-error", type=float_in(0.0, 0.5236, "rad"), default=0.1745)
     p.add_argument("--plot", default="docs/figures/screw_trace.png", help="PNG path")
     p.add_argument("--json", help="the trace and the episode record as JSON")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--seed", ("-1", "x")),
+    *bad_numbers((), "--pose-error", ("0.5", "-0.001", "nan")),
+    *bad_numbers((), "--yaw-error", ("9", "-1")),
+    *bad_outputs((), "--plot", ".png"),
+    *bad_outputs(("--plot", "{out}/t.png"), "--json", ".json"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     png = prepare_output(args.plot, "--plot", suffixes=(".png",))
     out = prepare_output(args.json, "--json", suffixes=(".json",))
     import dataclasses

@@ -12,6 +12,7 @@ import numpy as np
 
 from apps.common import (ArgumentParser, checked, float_in, prepare_output, run_main, save_replay,
                          serve_until_interrupted, start_meshcat)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 
 def scripted_motion(meshcat, seconds: float, preset: str = "thesis", record=None):
@@ -48,7 +49,7 @@ def scripted_motion(meshcat, seconds: float, preset: str = "thesis", record=None
     return diagram.GetOutputPort("X_WC").Eval(ctx)
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.show_scene", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--record", metavar="PATH.html", help="write a static HTML replay")
@@ -56,7 +57,21 @@ def main_impl(argv=None):
                    help="simulated seconds at most (s, up to 600)")
     p.add_argument("--preset", default="thesis", help="thesis or tight")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--seconds", ("0", "-1", "nan", "1e9")),
+    BadInput(("--host", "no.such.host.invalid"), "--host", "--host unresolvable"),
+    *bad_numbers((), "--preset", ("loose",)),
+    *bad_outputs((), "--record", ".html"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     prepare_output(args.record, "--record", suffixes=(".html",))
     from models.scenes.peg_hole import peg_hole_preset
     checked("--preset", peg_hole_preset, args.preset)

@@ -24,6 +24,7 @@ import sys
 
 from apps.common import (ArgumentParser, UsageError, checked, input_file, positive_float,
                          run_main, start_meshcat)
+from apps.common import BadInput, bad_numbers
 
 
 def build_parser():
@@ -41,6 +42,23 @@ def build_parser():
     p.add_argument("--meshcat", action="store_true", help="draw the simulated robot in Meshcat")
     p.add_argument("--host", default="localhost", help="Meshcat host (default localhost)")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("peg_in_hole",), "--lcm-url", "--lcm-url missing"),
+    BadInput(("peg_in_hole", "--lcm-url", "http://x"), "--lcm-url", "--lcm-url not an LCM URL"),
+    BadInput(("juggle", "--lcm-url", "memq://"), "juggle", "an unknown task"),
+    BadInput(("peg_in_hole", "--lcm-url", "memq://", "--scenario", "{in}/missing.yaml"),
+        "--scenario", "--scenario missing"),
+    BadInput(("screw", "--lcm-url", "memq://", "--scenario", "{in}/scn_peg.yaml"), "--scenario",
+        "--scenario of another task"),
+    *bad_numbers(("peg_in_hole", "--lcm-url", "memq://"), "--duration", ("0", "-1", "x")),
+    *bad_numbers(("peg_in_hole", "--lcm-url", "memq://"), "--expire-sec", ("0", "-0.1", "nan")),
+    BadInput(("peg_in_hole", "--lcm-url", "memq://", "--meshcat", "--host", "no.such.host.invalid"),
+        "--host", "--host unresolvable"),
+)
 
 
 def main_impl(argv=None):

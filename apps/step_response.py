@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from apps.common import ArgumentParser, ResultsWriter, float_in, prepare_output, run_main, save_figure
+from apps.common import bad_numbers, bad_outputs
 
 
 def measure(kp: float, substeps_per_mm: float, *, step=0.001, duration=0.6, axis=0):
@@ -61,7 +62,7 @@ def measure(kp: float, substeps_per_mm: float, *, step=0.001, duration=0.6, axis
                 saturation_engaged=saturated), (t, x)
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.step_response", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kp", type=float_in(1.0, 1e5, "s^-2"), nargs="+", default=[1000, 2000, 3900],
@@ -70,7 +71,21 @@ def main_impl(argv=None):
                    help="sub-steps per mm (0.1 to 1000)")
     p.add_argument("--json", metavar="PATH")
     p.add_argument("--plot", metavar="PATH.png")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers((), "--kp", ("nan", "-1", "0", "1e9", "x")),
+    *bad_numbers((), "--substeps", ("0", "-1", "inf")),
+    *bad_outputs((), "--json", ".json"),
+    *bad_outputs((), "--plot", ".png"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     prepare_output(args.plot, "--plot", suffixes=(".png", ".svg", ".pdf"))
     from tqdm import tqdm

@@ -15,6 +15,7 @@ import numpy as np
 
 from apps.common import (ArgumentParser, ResultsWriter, UsageError, float_in, input_file, prepare_output, run_main,
                          save_figure)
+from apps.common import BadInput, bad_numbers, bad_outputs
 
 SAMPLE = Path(__file__).resolve().parents[1] / "models" / "trajectories" / "demo_sample.csv"
 MAX_REACH_M = 1.2     # m from the world origin (the Panda reaches about 0.86 m from its base)
@@ -98,7 +99,7 @@ def track(points, substeps_per_mm):
                 sim_duration_s=float(ctx.get_time())), actual
 
 
-def main_impl(argv=None):
+def build_parser():
     p = ArgumentParser(prog="python -m apps.track_trajectory", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--csv", default=str(SAMPLE), help="t,x,y,z CSV in the world frame (m)")
@@ -106,7 +107,27 @@ def main_impl(argv=None):
                    help="sub-steps per mm (0.1 to 1000)")
     p.add_argument("--json", metavar="PATH")
     p.add_argument("--plot", metavar="PATH.png")
-    args = p.parse_args(argv)
+    return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    BadInput(("--csv", "{in}/none.csv"), "none.csv", "--csv missing"),
+    BadInput(("--csv", "{in}/traj3.csv"), "3 columns", "--csv 3 columns"),
+    BadInput(("--csv", "{in}/trajnan.csv"), "trajnan.csv", "--csv NaN"),
+    BadInput(("--csv", "{in}/traj1.csv"), "traj1.csv", "--csv one row"),
+    BadInput(("--csv", "{in}/trajfar.csv"), "trajfar.csv", "--csv 40 m away"),
+    BadInput(("--csv", "{in}/trajbin.csv"), "trajbin.csv", "--csv a pickle"),
+    BadInput(("--csv", "{in}/adir"), "adir", "--csv a folder"),
+    *bad_numbers((), "--substeps", ("0", "nan")),
+    *bad_outputs((), "--json", ".json"),
+    *bad_outputs((), "--plot", ".png"),
+)
+
+
+def main_impl(argv=None):
+    args = build_parser().parse_args(argv)
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     prepare_output(args.plot, "--plot", suffixes=(".png", ".svg", ".pdf"))
     points = resample(load_path(input_file(args.csv, "--csv")))

@@ -29,6 +29,7 @@ import sys
 
 from apps.common import (ArgumentParser, UsageError, input_file, int_in, length_m, positive_int,
                          prepare_output, run_main, seed)
+from apps.common import BadInput, bad_numbers
 from models.scenes.peg_hole import FRICTION
 
 MAX_HOLE_XY_ERROR = 0.05   # m: beyond the block's half width the task makes no sense
@@ -57,6 +58,84 @@ def build_parser():
                    help="continue the run in --out with its own config.yaml (--steps may extend it)")
     p.add_argument("--test", action="store_true", help="smoke run: 100 steps, 1 env, horizon 20")
     return p
+
+
+#: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
+#: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
+BAD_INPUTS = (
+    *bad_numbers(("--out", "{out}/run", "--test"), "--steps", ("0", "-1", "x", "1e3")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--seed", ("-1", "x")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--envs", ("0", "100")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--hole-xy-error", ("10", "-0.1", "nan")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--horizon", ("0", "-5")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--end-depth", ("-1", "1", "inf")),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--mixer", ("foo",)),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/none.yaml"), "none.yaml",
+        "--config missing"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/unknown.yaml"), "batch_sise",
+        "--config unknown.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/broken.yaml"), "YAML",
+        "--config broken.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/bs0.yaml"), "batch_size",
+        "--config bs0.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/hidden.yaml"), "hidden",
+        "--config hidden.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/lr.yaml"), "learning_rate",
+        "--config lr.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/gamma.yaml"), "gamma",
+        "--config gamma.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/preset.yaml"), "hole_diameter",
+        "--config preset.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/dims.yaml"), "action_dims",
+        "--config dims.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/list.yaml"), "mapping",
+        "--config list.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/str.yaml"), "total_steps",
+        "--config str.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/nanlr.yaml"), "learning_rate",
+        "--config nanlr.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/bigbatch.yaml"), "batch_size",
+        "--config bigbatch.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/hxy.yaml"), "hole_xy_error",
+        "--config hxy.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/wall.yaml"), "wall_contact",
+        "--config wall.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/bool.yaml"), "seed",
+        "--config bool.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/binary.yaml"), "binary.yaml",
+        "--config binary.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/huge.yaml"), "learning_rate",
+        "--config huge.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/scalar.yaml"), "mapping",
+        "--config scalar.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/nested.yaml"), "hidden",
+        "--config nested.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/negsteps.yaml"), "total_steps",
+        "--config negsteps.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/flat.yaml"), "batch_size",
+        "--config flat.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/deep.yaml"), "end_depth",
+        "--config deep.yaml"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/tag.yaml"), "PegHoleScene",
+        "--config tag.yaml"),
+    BadInput(("--out", "{in}/afile", "--test"), "--out", "--out is a file"),
+    BadInput(("--out", "/proc/d2a/run", "--test"), "--out", "--out in /proc"),
+    BadInput(("--out", "{in}/evilrun", "--resume"), "config.yaml",
+        "--resume a run folder of pickles"),
+    BadInput(("--out", "{in}/emptyfolder", "--resume"), "config.yaml", "--resume an empty folder"),
+    BadInput(("--out", "{out}/none", "--resume"), "--out", "--resume a missing folder"),
+    BadInput(("--out", "{in}/evilrun", "--test"), "config.yaml", "--out holds a foreign run"),
+    BadInput(("--out", "{in}/otherrun", "--test"), "another config",
+        "--out holds a run of another config"),
+    BadInput(("--out", "{out}/run", "--test", "--config", "{in}/r2_fifo.yaml"), "FIFO",
+        "r2: --config a FIFO"),
+    BadInput(("--out", "{in}/r2_linkrun", "--resume"), "outside the run folder",
+        "r2: --resume with checkpoints/ a link out"),
+    BadInput(("--out", "{in}/r2_danglerun", "--resume"), "broken link",
+        "r2: --resume with a dangling progress.csv"),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--friction", ("sticky",)),
+    *bad_numbers(("--out", "{out}/run", "--test"), "--start", ("moon",)),
+)
 
 
 def load_config(args):

@@ -149,6 +149,5 @@ def test_reliability_app_bad_input_exits_2_and_writes_nothing(argv, tmp_path, mo
 
 
 def test_reliability_app_help(capsys):
-    with pytest.raises(SystemExit) as e:
-        reliability_app.main(["--help"])
-    assert e.value.code == 0 and "min-confidence" in capsys.readouterr().out
+    assert reliability_app.main(["--help"]) == 0         # under apps.common.run_main: exit 0
+    assert "min-confidence" in capsys.readouterr().out
