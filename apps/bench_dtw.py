@@ -61,19 +61,20 @@ def build_parser():
     return p
 
 
+_BASE = ("--dataset", "BasicMotions", "--library", "sktime")
+
 #: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
 #: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
 BAD_INPUTS = (
-    *bad_numbers(("--dataset", "BasicMotions", "--library", "sktime"), "--repeats", ("0", "-1", "x",
-        "1.5")),
-    *bad_numbers(("--dataset", "BasicMotions", "--library", "sktime"), "--seed", ("-1", "x")),
+    *bad_numbers(_BASE, "--repeats", ("0", "-1", "x", "1.5")),
+    *bad_numbers(_BASE, "--seed", ("-1", "x")),
     *bad_numbers((), "--library", ("foo",)),
     BadInput(("--dataset", "NoSuchSet"), "NoSuchSet", "--dataset unknown"),
     BadInput(("--dataset", "{in}/Dims_TRAIN.ts"), "dimensions", "--dataset 1 vs 3000 dims",
         subprocess=True),
     BadInput(("--dataset", "{in}/Inf_TRAIN.ts"), "finite", "--dataset with inf"),
     BadInput(("--dataset", "{in}/Missing_TRAIN.ts"), "missing", "--dataset with ?"),
-    *bad_outputs(("--dataset", "BasicMotions", "--library", "sktime"), "--json", ".json"),
+    *bad_outputs(_BASE, "--json", ".json"),
 )
 
 

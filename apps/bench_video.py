@@ -47,6 +47,8 @@ def build_parser():
     return p
 
 
+_BASE = ("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml")
+
 #: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
 #: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
 BAD_INPUTS = (
@@ -54,15 +56,12 @@ BAD_INPUTS = (
         "--camera-calibration not there"),
     BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal_fx.yaml"), "cal_fx",
         "--camera-calibration fx < 0"),
-    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml", "--depth", "{in}/nothere"),
-        "--depth", "--depth not there"),
-    BadInput(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml", "--depth", "{in}/afile"),
-        "--depth", "--depth a file"),
-    *bad_numbers(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml"), "--frames", ("0",
-        "x")),
+    BadInput((*_BASE, "--depth", "{in}/nothere"), "--depth", "--depth not there"),
+    BadInput((*_BASE, "--depth", "{in}/afile"), "--depth", "--depth a file"),
+    *bad_numbers(_BASE, "--frames", ("0", "x")),
     BadInput(("{in}/nothere.avi", "--camera-calibration", "{in}/cal.yaml"), "nothere.avi",
         "VIDEO not there"),
-    *bad_outputs(("{in}/clip.avi", "--camera-calibration", "{in}/cal.yaml"), "--json", ".json"),
+    *bad_outputs(_BASE, "--json", ".json"),
 )
 
 

@@ -79,17 +79,18 @@ def build_parser():
     return p
 
 
+_BASE = ("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
+    "--video", "{in}/clip.avi")
+_BASE2 = ("--board", "5x4", "--square", "0.03", "--marker", "0.02")
+
 #: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
 #: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
 BAD_INPUTS = (
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml"),
-        "IMAGE", "no views"),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/nothere.avi"), "nothere.avi", "--video not there"),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi", "{in}/a.png"), "IMAGE", "IMAGE files and --video"),
-    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--every", ("0", "x")),
+    BadInput((*_BASE2, "--out", "{out}/c.yaml"), "IMAGE", "no views"),
+    BadInput((*_BASE2, "--out", "{out}/c.yaml", "--video", "{in}/nothere.avi"), "nothere.avi",
+        "--video not there"),
+    BadInput((*_BASE, "{in}/a.png"), "IMAGE", "IMAGE files and --video"),
+    *bad_numbers(_BASE, "--every", ("0", "x")),
     *bad_numbers(("--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml", "--video",
         "{in}/clip.avi"), "--board", ("9", "2x6", "axb")),
     *bad_numbers(("--board", "5x4", "--marker", "0.02", "--out", "{out}/c.yaml", "--video",
@@ -98,32 +99,20 @@ BAD_INPUTS = (
         "{in}/clip.avi"), "--marker", ("0", "x")),
     BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.04", "--out", "{out}/c.yaml",
         "--video", "{in}/clip.avi"), "--marker", "--marker larger than --square"),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi", "--dictionary", "DICT_NONE"), "--dictionary",
-        "--dictionary unknown", needs_video=True),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi", "--table-view", "99"), "--table-view",
-        "--table-view beyond the views", needs_video=True),
-    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--table-view", ("x",)),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi", "--board-pose", "0", "0", "0"), "--board-pose",
-        "--board-pose of 3 numbers"),
-    BadInput(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi", "--board-pose", "0", "0", "0", "0", "0", "nan"), "--board-pose",
+    BadInput((*_BASE, "--dictionary", "DICT_NONE"), "--dictionary", "--dictionary unknown",
+        needs_video=True),
+    BadInput((*_BASE, "--table-view", "99"), "--table-view", "--table-view beyond the views",
+        needs_video=True),
+    *bad_numbers(_BASE, "--table-view", ("x",)),
+    BadInput((*_BASE, "--board-pose", "0", "0", "0"), "--board-pose", "--board-pose of 3 numbers"),
+    BadInput((*_BASE, "--board-pose", "0", "0", "0", "0", "0", "nan"), "--board-pose",
         "--board-pose with nan"),
-    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--min-corners", ("0", "x")),
-    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--max-blur", ("0", "inf")),
-    *bad_numbers(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--max-view-error", ("-1", "nan")),
-    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--video",
-        "{in}/clip.avi"), "--out", ".yaml"),
-    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--plot", ".png"),
-    *bad_outputs(("--board", "5x4", "--square", "0.03", "--marker", "0.02", "--out", "{out}/c.yaml",
-        "--video", "{in}/clip.avi"), "--json", ".json"),
+    *bad_numbers(_BASE, "--min-corners", ("0", "x")),
+    *bad_numbers(_BASE, "--max-blur", ("0", "inf")),
+    *bad_numbers(_BASE, "--max-view-error", ("-1", "nan")),
+    *bad_outputs((*_BASE2, "--video", "{in}/clip.avi"), "--out", ".yaml"),
+    *bad_outputs(_BASE, "--plot", ".png"),
+    *bad_outputs(_BASE, "--json", ".json"),
 )
 
 

@@ -44,20 +44,21 @@ def build_parser():
     return p
 
 
+_BASE = ("peg_in_hole", "--lcm-url", "memq://")
+
 #: Bad inputs this app must refuse (exit 2, one line naming the culprit, nothing
 #: written); tests/fuzz_apps.py runs them, tests/test_fuzz_apps.py checks every option has one.
 BAD_INPUTS = (
     BadInput(("peg_in_hole",), "--lcm-url", "--lcm-url missing"),
     BadInput(("peg_in_hole", "--lcm-url", "http://x"), "--lcm-url", "--lcm-url not an LCM URL"),
     BadInput(("juggle", "--lcm-url", "memq://"), "juggle", "an unknown task"),
-    BadInput(("peg_in_hole", "--lcm-url", "memq://", "--scenario", "{in}/missing.yaml"),
-        "--scenario", "--scenario missing"),
+    BadInput((*_BASE, "--scenario", "{in}/missing.yaml"), "--scenario", "--scenario missing"),
     BadInput(("screw", "--lcm-url", "memq://", "--scenario", "{in}/scn_peg.yaml"), "--scenario",
         "--scenario of another task"),
-    *bad_numbers(("peg_in_hole", "--lcm-url", "memq://"), "--duration", ("0", "-1", "x")),
-    *bad_numbers(("peg_in_hole", "--lcm-url", "memq://"), "--expire-sec", ("0", "-0.1", "nan")),
-    BadInput(("peg_in_hole", "--lcm-url", "memq://", "--meshcat", "--host", "no.such.host.invalid"),
-        "--host", "--host unresolvable"),
+    *bad_numbers(_BASE, "--duration", ("0", "-1", "x")),
+    *bad_numbers(_BASE, "--expire-sec", ("0", "-0.1", "nan")),
+    BadInput((*_BASE, "--meshcat", "--host", "no.such.host.invalid"), "--host",
+        "--host unresolvable"),
 )
 
 
