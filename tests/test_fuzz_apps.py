@@ -3,7 +3,7 @@ we own is refused with exit status 2, one line naming the culprit, and nothing w
 Each app declares its bad inputs beside its parser (``BAD_INPUTS``): every app has
 them, and every option of its parser has at least one, so a new flag comes with its own.
 
-About 680 inputs in a few minutes: validation rejects them before any work (a case still
+About 710 inputs in about a minute: validation rejects them before any work (a case still
 running after the harness's watchdog counts as accepted nonsense).
 """
 
