@@ -18,12 +18,13 @@ class ForceSearchConfig:
     contact_force: float = 3.0
     search_radius: float = 0.0085
     grid: float = 0.0003
-    cone: float = 1.75
-    sharp_cone: float = 0.15
-    flat_tilt: float = 0.0003
-    clearance: float = 0.0005
+    contact_spread: float = 1e-5
+    reading_sigma: float = 0.35
+    reading_cap: float = 2.25
+    probe_band: float = 2.5
+    unsupported_depth: float = 0.003
     drop_depth: float = 0.0015
-    insert_step: float = 0.006
+    insert_step: float = 0.01
     max_presses: int = 30
 
     def validate(self) -> "ForceSearchConfig":
@@ -31,8 +32,6 @@ class ForceSearchConfig:
             v = getattr(self, f.name)
             if isinstance(v, bool) or not v > 0:
                 raise ValueError(f"ForceSearchConfig.{f.name} = {v!r}: must be positive")
-        if max(self.cone, self.sharp_cone) > 3.1416:
-            raise ValueError("ForceSearchConfig.cone and sharp_cone must be at most pi (rad)")
         if int(self.max_presses) != self.max_presses:
             raise ValueError("ForceSearchConfig.max_presses must be an integer")
         return self
@@ -69,6 +68,7 @@ def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, subst
     s, c = config.scenario.substepper, config.force_search.validate()
     geometry = SearchGeometry(
         top=scene.hole_depth, lam=m.lam, pivot_length=pivot_length(config),
+        peg_radius=scene.peg_diameter / 2, hole_radius=scene.hole_diameter / 2,
         inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0
                         else -float("inf")),
         max_translation=s.max_translation, continue_threshold=s.continue_threshold)

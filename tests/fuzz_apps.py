@@ -232,6 +232,9 @@ def make_inputs(d: Path) -> Path:
                        "scn_policy_tag": "!PegInHole\npolicy: teleport\n",
                        "scn_policy_type": "!PegInHole\npolicy: [residual]\n",
                        "scn_fs_constant": "!PegInHole\npolicy: force_search\nmixer:\n  mode: constant\n",
+                       "scn_fs_reading": "!PegInHole\npolicy: force_search\nforce_search:\n"
+                                         "  reading_cap: 0.0\n",
+                       "scn_fs_cone": "!PegInHole\nforce_search:\n  cone: 1.75\n",
                        "scn_peg": "!PegInHole\nhorizon: 3\n",
                        "scn_old_squeeze": "!Screw\ngrasp_force: 30.0\n",
                        "scn_squeeze": "!PegInHole\nscenario:\n  grasp: !FingerGrasp {}\n"

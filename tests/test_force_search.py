@@ -69,21 +69,53 @@ def _landed(s, contact_xy=(-0.024, 0.0), tilt=(0.0, 0.0)):
     return s.decide(x, obs(P_g, P_t=(0, 0, -0.0014), f=f, tau=tau, tilt=tilt), TOUCH, REGION_III)
 
 
-def test_a_flat_press_sends_the_probe_along_the_moment_direction_lifted():
-    s = ForceGuidedSearch(GEOMETRY, search_radius=0.0085, sharp_cone=0.15, lift=0.001)
+def test_a_flat_peg_reads_the_direction_to_the_hole():
+    # Flat in the hand, the whole crescent outside the hole carries the peg;
+    # it is symmetric about the line to the hole, on the far side, so the
+    # reading points at the hole, whatever the offset.
+    s = ForceGuidedSearch(GEOMETRY)
+    offsets = [[0.003, 0.0], [0.0, -0.006], [-0.002, 0.002]]
+    expected = np.array(offsets) / np.linalg.norm(offsets, axis=1, keepdims=True)
+    np.testing.assert_allclose(s.predicted_reading(offsets, (0.0, 0.0)), expected, atol=1e-9)
+
+
+def test_a_tilted_peg_reads_from_its_lowest_rim_point_or_a_tip_of_the_crescent():
+    s = ForceGuidedSearch(GEOMETRY, contact_spread=3e-6)   # R = 25 mm, hole radius 25.5 mm
+    # Tilted toward +y (its bottom face lowest at +y), the hole 5 mm toward -y:
+    # the lowest rim point is over the block and carries the peg; the reading
+    # points from it through the axis, at -y.
+    np.testing.assert_allclose(s.predicted_reading([[0.0, -0.005]], (0.0, 0.002)),
+                               [[0.0, -1.0]], atol=1e-9)
+    # Tilted toward (1, 1)/sqrt 2 by 20 mrad (so that the 3 um of spread load
+    # a patch well under the rim's 2 degree points), the hole 3 mm toward +y:
+    # the lowest rim point
+    # is over the hole. The rim leaves the hole where |R u - e| = r_h:
+    # u_y = (R^2 + |e|^2 - r_h^2) / (2 R |e|) = (625 + 9 - 650.25) / 150 = -0.1083,
+    # u_x = +-0.9941; the +x tip is the lower (u . t = 0.626 against -0.780)
+    # and carries the peg: the reading is (-0.9941, 0.1083), 84 degrees off the
+    # direction to the hole.
+    u_y = (25.0 ** 2 + 3.0 ** 2 - 25.5 ** 2) / (2 * 25.0 * 3.0)
+    reading = s.predicted_reading([[0.0, 0.003]], (0.014, 0.014))[0]
+    tip = np.array([-np.sqrt(1 - u_y ** 2), -u_y])
+    assert np.degrees(np.arccos(reading @ tip)) < 2.5
+    # A hole under the whole face (within the clearance) leaves no rim on the
+    # block: no reading (the peg would drop).
+    assert np.isnan(s.predicted_reading([[0.0002, 0.0]], (0.0, 0.0))).all()
+
+
+def test_a_flat_press_sends_the_probe_toward_the_moment_direction_lifted():
+    s = ForceGuidedSearch(GEOMETRY, search_radius=0.0085, lift=0.001, probe_band=1.0)
     a, x = _landed(s)
     assert x[0] == MOVED and x[4] == 1
-    # The candidates left: the sector of the 8.5 mm disk within 0.15 rad of
-    # +x (less the 0.5 mm about the press). A sector's centroid lies
-    # 2 R sin(alpha) / (3 alpha) from its apex: 5.65 mm.
-    np.testing.assert_allclose(x[1:3], [2 * 0.0085 * np.sin(0.15) / 0.45, 0.0], atol=3e-4)
+    # The reading +x, flat: the candidates that agree lie about the +x axis,
+    # symmetric about it, out of the clearance of the press.
+    assert 0.001 < x[1] < 0.0085 and abs(x[2]) < 1e-9
     # The move goes toward +x and up: to 1 mm above the contact height.
     assert a[0] > 0 and abs(a[1]) < 1e-9 and a[2] > 0
 
 
-def test_press_after_the_move_and_a_reversed_reading_cuts_the_line_back():
-    s = ForceGuidedSearch(GEOMETRY, search_radius=0.0085, sharp_cone=0.15, cone=1.75,
-                          press_depth=0.001)
+def test_press_after_the_move_and_a_reversed_reading_scores_the_way_back():
+    s = ForceGuidedSearch(GEOMETRY, search_radius=0.0085, press_depth=0.001, probe_band=1.0)
     _, x = _landed(s)
     z_contact = x[3]
     target = x[1:3].copy()
@@ -92,17 +124,15 @@ def test_press_after_the_move_and_a_reversed_reading_cuts_the_line_back():
     # Down to 1 mm below the contact height: from 1 mm above it, -2 mm, of
     # which the mixer's nominal half gives -1.5 mm: a_l z = -0.5 mm / 5 mm.
     np.testing.assert_allclose(a[:3], [0, 0, -0.1], atol=1e-9)
-    # Tilted in the hand now (a wide cone), the contact at +x: the hole is
-    # back toward the first press. The candidates left lie in the thin sector
-    # between 0.5 mm from the first press (r) and 0.5 mm short of the second
-    # (R = 5.15 mm); weighted by area, their centroid lies
-    # 2/3 (R^3 - r^3) / (R^2 - r^2) = 3.5 mm out.
+    # Flat again, the contact at +x: the hole is back toward the first press,
+    # between the two: the next probe lies between them on the x axis.
     f, tau = rim_wrench((0.024, 0.0))
-    a, x = s.decide(x, obs([*target, z_contact], f=f, tau=tau, tilt=(0.002, 0.0)),
-                    TOUCH, REGION_III)
+    a, x = s.decide(x, obs([*target, z_contact], f=f, tau=tau), TOUCH, REGION_III)
     assert x[0] == MOVED and x[4] == 2
-    assert 0.0030 < x[1] < 0.0045 and abs(x[2]) < 0.0005
+    assert 0.0 < x[1] < target[0] and abs(x[2]) < 1e-9
     assert a[0] < 0                                      # moves back
+    # The summed cost the state keeps is that of the two presses.
+    np.testing.assert_allclose(s.candidate_cost(x), sum(s.press_cost(p) for p in s.presses(x)))
 
 
 def test_a_press_that_sinks_below_the_contact_height_inserts_and_the_nominal_finishes():
@@ -119,6 +149,23 @@ def test_a_press_that_sinks_below_the_contact_height_inserts_and_the_nominal_fin
     a, x = s.decide(x, obs([x[1], x[2], 0.11]), DESCEND, REGION_III)
     np.testing.assert_array_equal(a, 0)
     assert x[0] == INSERT
+
+
+def test_a_press_without_support_presses_further_in_place():
+    s = ForceGuidedSearch(GEOMETRY, press_depth=0.001, unsupported_depth=0.003)
+    _, x = _landed(s)
+    z_contact = x[3]
+    target = x[1:3].copy()
+    _, x = s.decide(x, obs([*target, z_contact + 0.001]), TOUCH, REGION_III)
+    assert x[0] == PRESSED
+    # Pressed and 0.2 mm down, no upward force (the peg's edge over the hole):
+    # the next press aims 3 mm below where the plan starts (the measured pose,
+    # P_t over the continue threshold): d = -3 mm, of which the nominal's
+    # half gives -1.5 mm: a_l z = -1.5 mm / 5 mm; x, y stay on the target.
+    a, x = s.decide(x, obs([*target, z_contact - 0.0002], P_t=(0, 0, -0.004)), TOUCH,
+                    REGION_III)
+    assert x[0] == PRESSED and x[4] == 1
+    np.testing.assert_allclose(a[:3], [0, 0, -0.3], atol=1e-9)
 
 
 def test_a_peg_stuck_in_the_hole_is_lifted_and_probed_again():

@@ -27,8 +27,10 @@ spiral:
   max_radius: 0.012
   inside_depth: 0.002
   lift: 0.0
-# The force-guided search (--policy force_search; diagrams.peg_force_search),
-# tuned on validation seeds 200000-200009 (docs/hard_residual.md).
+# The force-guided search (--policy force_search; diagrams.peg_force_search):
+# the reading model (contact_spread, reading_sigma, reading_cap, probe_band),
+# unsupported_depth and insert_step tuned on validation seeds 300000-300039,
+# the rest on 200000-200009 (docs/hard_residual.md).
 force_search:
   touch_depth: 0.0015
   lift: 0.001
@@ -36,10 +38,11 @@ force_search:
   contact_force: 3.0
   search_radius: 0.0085
   grid: 0.0003
-  cone: 1.75
-  sharp_cone: 0.15
-  flat_tilt: 0.0003
-  clearance: 0.0005
+  contact_spread: 1.0e-5
+  reading_sigma: 0.35
+  reading_cap: 2.25
+  probe_band: 2.5
+  unsupported_depth: 0.003
   drop_depth: 0.0015
-  insert_step: 0.006
+  insert_step: 0.01
   max_presses: 30

@@ -8,21 +8,24 @@ observer expresses them) and the peg's tilt in the hand. Nothing of the true
 hole enters: the system's only inputs are the observer's estimated-frame
 observations, the nominal policy's proposal and the sub-stepper's step_done.
 
-The physics it reads. A flat peg pressed on the block top beside the hole
-rests on the crescent of its bottom face that lies outside the hole, at the
-far side from the hole; the block's upward force f_z there has a moment about
-the peg bottom C of tau = p_CS x f, so the horizontal moment is perpendicular
-to the direction u from the peg to the hole: u = (tau_y, -tau_x) / |tau_xy|
-(the moment arm is close to the peg radius for every offset, so the moment
-gives the direction, not the distance). The hole is found by a cutting-plane
-search over the disk of the estimate's error: each probe lifts the peg off
-the surface while it moves (dragged over the rim a pressed peg sticks, tilts
-and slips in the hand), presses once in place, and reads the moment again;
-each reading cuts the disk of candidate hole centres (a peg that tilts in
-the hand rests on a tip of the crescent, up to about 80 degrees off the far
-side, so a reading is a half-plane, not a line). A peg within the clearance
-of the axis drops: the press then finds it below the surface and the search
-pushes it in; below ``inserted_depth`` the nominal descent drives alone.
+The physics it reads. The peg's bottom face, pressed on the block top beside
+the hole, is carried by the points of its rim that lie outside the hole; the
+block's upward force f_z at such a point p has a moment about the peg bottom
+C of tau = p_CS x f, so u = (tau_y, -tau_x) / |tau_xy| points from the load
+through the axis. A flat peg loads the whole crescent outside the hole, and u
+points at the hole. A peg that tilts in the hand (it is held by friction) is
+carried at the lowest rim point outside the hole: the lowest rim point itself
+when the hole does not lie under it, else a tip of the crescent, up to 90
+degrees round from the far side (measured on validation seeds:
+docs/hard_residual.md). The search predicts the reading for every candidate
+hole centre from the tilt it observes (predicted_reading) and scores the
+candidates against the presses read (press_cost); each probe goes to the
+centroid of the best. Each probe lifts the peg off the surface while it
+moves (dragged over the rim a pressed peg sticks, tilts and slips in the
+hand), presses once in place, and reads the moment again. A peg within the
+clearance of the axis drops: the press then finds it below the surface and
+the search pushes it in; below ``inserted_depth`` the nominal descent drives
+alone.
 
 One decision a learning step: the output ``a_l`` is the command for the step
 that starts now, a pure function of the state and the inputs; a periodic
@@ -46,10 +49,13 @@ APPROACH, LANDING, MOVED, PRESSED, INSERT = 0, 1, 2, 3, 4
 PHASE_NAMES = ("approach", "landing", "moved", "pressed", "insert")
 # State: phase, probe target (x, y in H, m), contact height of the peg bottom
 # (m in H; nan before contact), presses read, the height at the last step
-# in the hole (m in H), then per press the peg bottom's
-# position (x, y in H, m), the hole direction read there (x, y) and the cosine
-# of the cone about it in which the hole lies.
+# in the hole (m in H), then per press (the last max_presses) the peg bottom's
+# position (x, y in H, m), the hole direction read there (x, y) and the tilt in
+# the hand then (x, y), then per candidate hole centre its summed press cost.
 _HEAD = 6
+_PRESS = 6
+# Points on the peg's bottom rim at which the model puts the contact (2 degrees apart).
+_RIM = np.stack([np.cos(a := np.linspace(-np.pi, np.pi, 181)[:-1]), np.sin(a)], axis=1)
 
 
 @dataclass(frozen=True)
@@ -58,16 +64,19 @@ class SearchGeometry:
     height in H (the hole depth, m), the mixer's lambda in region III, the
     height below which the mixer lets the nominal drive alone (m in H), the
     sub-stepper's largest translation per step and its continue threshold (m),
-    and the distance (m) from the peg bottom to where it pivots when it tilts in
+    the distance (m) from the peg bottom to where it pivots when it tilts in
     the hand (the fingers' pads; 0 for a welded peg): a tilt t (the horizontal
     components of the peg axis, pointing from the bottom to the hand, less the
-    model's) puts the bottom at -pivot_length t from the model's."""
+    model's) puts the bottom at -pivot_length t from the model's; and the
+    radii of the peg and the hole (m)."""
     top: float
     lam: float
     inserted_below: float
     max_translation: float
     continue_threshold: float
     pivot_length: float = 0.0
+    peg_radius: float = 0.025
+    hole_radius: float = 0.0255
 
 
 class ForceGuidedSearch(LeafSystem):
@@ -83,38 +92,41 @@ class ForceGuidedSearch(LeafSystem):
 
     Where the hole may be: a grid of candidate centres (``grid`` m apart) in
     the disk of ``search_radius`` (m) about the estimate. Each press on the
-    block at c that reads the direction u keeps the candidates h within
-    ``cone`` (rad) of u seen from c (the crescent's contact lies within 90
-    degrees of the far side for offsets up to about 7 mm, however the peg
-    tilts in the hand), and rules out those within ``clearance`` (m) of c (the
-    peg would have dropped). The next probe goes to the centroid of the
-    candidates that break the fewest of these. A reading with the peg flat in
-    the hand (tilt under ``flat_tilt``, about sin of the angle) rests on the
-    crescent's whole arc: it keeps only the candidates within ``sharp_cone``
-    (rad). Presses are recorded, and the moment taken, at the peg bottom
-    where the tilt puts it (SearchGeometry.pivot_length), and probes aim that
-    bottom at their target.
+    block scores every candidate by the angle between the reading and the one
+    predicted for it (predicted_reading: the rim carries the load within
+    ``contact_spread`` (m) above its lowest point outside the hole), as
+    min((angle / ``reading_sigma``)^2, ``reading_cap``) (rad; the cap keeps
+    one wrong reading from ruling the truth out), and the candidates within
+    the clearance of the press (the peg would have dropped) by reading_cap.
+    The next probe goes to the centroid of the candidates within
+    ``probe_band`` of the least summed cost. Presses are recorded, and the
+    moment taken, at the peg bottom where the tilt puts it
+    (SearchGeometry.pivot_length), and probes aim that bottom at their
+    target.
 
     ``geometry``: a SearchGeometry. Parameters (m, N): ``touch_depth`` below
     the block top the landing step aims at; ``lift`` above the contact
     height while a probe moves; ``press_depth`` below the contact height a
-    probe aims at; ``contact_force`` (N) of upward force that counts as
-    resting on the block; ``drop_depth`` below the contact height at which the
+    probe aims at; ``unsupported_depth`` below where a press that found no
+    support starts the next one aims (the peg may be entering the hole);
+    ``contact_force`` (N) of upward force that counts as resting on the block; ``drop_depth`` below the contact height at which the
     peg is in the hole; ``insert_step`` per step down in the hole;
     ``max_presses`` read at most; ``time_step`` (s) of the sub-stepper's tick."""
 
     def __init__(self, geometry: SearchGeometry, *, touch_depth: float = 0.0015,
                  lift: float = 0.001, press_depth: float = 0.001,
                  contact_force: float = 3.0, search_radius: float = 0.0085,
-                 grid: float = 0.0003, cone: float = 1.75, sharp_cone: float = 0.15,
-                 flat_tilt: float = 0.0003, clearance: float = 0.0005,
-                 drop_depth: float = 0.0015, insert_step: float = 0.006,
+                 grid: float = 0.0003, contact_spread: float = 1e-5,
+                 reading_sigma: float = 0.35, reading_cap: float = 2.25,
+                 probe_band: float = 2.5, unsupported_depth: float = 0.003,
+                 drop_depth: float = 0.0015, insert_step: float = 0.01,
                  max_presses: int = 30, time_step: float = 0.001):
         super().__init__()
         for name, value in dict(touch_depth=touch_depth, lift=lift, press_depth=press_depth,
                                 contact_force=contact_force, search_radius=search_radius,
-                                grid=grid, cone=cone, sharp_cone=sharp_cone,
-                                flat_tilt=flat_tilt, clearance=clearance,
+                                grid=grid, contact_spread=contact_spread,
+                                reading_sigma=reading_sigma, reading_cap=reading_cap,
+                                probe_band=probe_band, unsupported_depth=unsupported_depth,
                                 drop_depth=drop_depth, insert_step=insert_step,
                                 time_step=time_step).items():
             if not (np.isfinite(value) and value > 0):
@@ -124,13 +136,14 @@ class ForceGuidedSearch(LeafSystem):
         if not 0 <= geometry.lam < 1:
             raise ValueError("the mixer's lambda in region III must be in [0, 1) for the "
                              "search to act")
-        if max(cone, sharp_cone) > np.pi:
-            raise ValueError("cone and sharp_cone must be at most pi (rad)")
+        if not 0 < geometry.peg_radius < geometry.hole_radius:
+            raise ValueError("the geometry needs 0 < peg_radius < hole_radius (m)")
         self._g = geometry
         self._touch, self._lift, self._press = touch_depth, lift, press_depth
         self._contact, self._drop, self._insert = contact_force, drop_depth, insert_step
-        self._cos_cone, self._cos_sharp = float(np.cos(cone)), float(np.cos(sharp_cone))
-        self._flat, self._clearance = float(flat_tilt), float(clearance)
+        self._spread, self._sigma, self._cap = contact_spread, reading_sigma, reading_cap
+        self._band, self._unsupported = probe_band, unsupported_depth
+        self._clearance = geometry.hole_radius - geometry.peg_radius
         self._max = int(max_presses)
         n = int(np.floor(search_radius / grid))
         xy = np.stack(np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1)), -1).reshape(-1, 2)
@@ -154,7 +167,7 @@ class ForceGuidedSearch(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
     def initial_state(self) -> np.ndarray:
-        x = np.zeros(_HEAD + 5 * self._max)
+        x = np.zeros(_HEAD + _PRESS * self._max + len(self._candidates))
         x[0], x[3] = APPROACH, np.nan
         return x
 
@@ -171,22 +184,58 @@ class ForceGuidedSearch(LeafSystem):
         return tau / n
 
     def presses(self, x) -> np.ndarray:
-        """The presses read so far: rows (c_x, c_y, u_x, u_y, cos of the
-        cone) in H."""
+        """The presses read so far: rows (b_x, b_y, u_x, u_y, t_x, t_y) in H:
+        the peg bottom (m), the hole direction read there (unit) and the tilt
+        of the peg in the hand then."""
         k = int(x[4])
-        return np.asarray(x[_HEAD:_HEAD + 5 * k], float).reshape(k, 5)
+        return np.asarray(x[_HEAD:_HEAD + _PRESS * k], float).reshape(k, _PRESS)
+
+    def predicted_reading(self, offsets, tilt) -> np.ndarray:
+        """The direction (unit, x y in H) that hole_direction would read for
+        each hole centre at ``offsets`` (N x 2, m, from the peg bottom) with
+        the peg tilted by ``tilt`` in the hand: the block carries the rim
+        points that lie outside the hole, each as much as it sinks below
+        ``contact_spread`` (m) above the lowest of them (the bottom face, tilted
+        by t, has its rim at height -R t.(cos, sin) about its centre); the
+        reading points from that load's centroid through the peg axis. A flat
+        peg loads the whole crescent outside the hole (the reading points at
+        the hole); a tilted one a patch at the lowest outside point, a tip of
+        the crescent when the lowest rim point is over the hole. Rows with no
+        rim point outside the hole are nan (the peg would drop)."""
+        g = self._g
+        E = np.asarray(offsets, float).reshape(-1, 2)
+        outside = np.linalg.norm(g.peg_radius * _RIM[None] - E[:, None], axis=2) > g.hole_radius
+        height = -g.peg_radius * (_RIM @ np.asarray(tilt, float))
+        lowest = np.where(outside, height[None], np.inf).min(axis=1, keepdims=True)
+        load = np.where(outside, np.maximum(0.0, self._spread - (height[None] - lowest)), 0.0)
+        centroid = load @ _RIM
+        n = np.linalg.norm(centroid, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(n > 1e-15, -centroid / n, np.nan)
+
+    def press_cost(self, press) -> np.ndarray:
+        """Per candidate hole centre, its disagreement with one press (b_x,
+        b_y, u_x, u_y, t_x, t_y): min((angle between the reading and the
+        predicted one / reading_sigma)^2, reading_cap), and reading_cap more
+        where the peg would have dropped (the candidate within the clearance
+        of the peg bottom)."""
+        b, u, t = press[:2], press[2:4], press[4:6]
+        d = self._candidates - b
+        angle = np.arccos(np.clip(self.predicted_reading(d, t) @ u, -1.0, 1.0))
+        cost = np.where(np.isnan(angle), self._cap,
+                        np.minimum((angle / self._sigma) ** 2, self._cap))
+        return cost + self._cap * (np.hypot(d[:, 0], d[:, 1]) < self._clearance)
+
+    def candidate_cost(self, x) -> np.ndarray:
+        """Per candidate hole centre, the summed press_cost of the presses
+        read (the state keeps the sum)."""
+        return np.asarray(x[_HEAD + _PRESS * self._max:], float)
 
     def next_probe(self, x) -> np.ndarray:
-        """Centroid (x, y in H, m) of the candidate hole centres that break the
-        fewest of the presses' constraints."""
-        h = self._candidates
-        broken = np.zeros(len(h))
-        for c_x, c_y, u_x, u_y, cos_cone in self.presses(x):
-            d = h - [c_x, c_y]
-            r = np.hypot(d[:, 0], d[:, 1])
-            broken += (d @ [u_x, u_y] < cos_cone * r) | (r < self._clearance)
-        best = h[broken == broken.min()]
-        return best.mean(axis=0)
+        """Centroid (x, y in H, m) of the candidate hole centres whose cost is
+        within ``probe_band`` of the least."""
+        cost = self.candidate_cost(x)
+        return self._candidates[cost <= cost.min() + self._band].mean(axis=0)
 
     def decide(self, x, obs, a_n, region):
         """(a_l, next state) for the step that starts now, from the state x
@@ -222,7 +271,7 @@ class ForceGuidedSearch(LeafSystem):
                 return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
             # No support and not down yet: press further in place.
             goal = np.array([x[1] - shift[0], x[2] - shift[1],
-                             self.start(P_t, P_g)[2] - self._press])
+                             self.start(P_t, P_g)[2] - self._unsupported])
         elif z > x[5] - self._drop and touching:       # in the hole but stuck: probe again
             x[0] = MOVED
             goal = np.array([x[1] - shift[0], x[2] - shift[1], x[3] + self._lift])
@@ -239,13 +288,13 @@ class ForceGuidedSearch(LeafSystem):
         u = self.hole_direction(tau_B, f)
         k = int(x[4])
         if u is not None:
+            press = np.r_[P_g[:2] + shift, u, tilt]
+            x[_HEAD + _PRESS * self._max:] += self.press_cost(press)
             if k == self._max:                          # forget the oldest
-                x[_HEAD:-5] = x[_HEAD + 5:]
+                end = _HEAD + _PRESS * self._max
+                x[_HEAD:end - _PRESS] = x[_HEAD + _PRESS:end]
                 k -= 1
-            flat = np.linalg.norm(tilt) < self._flat
-            x[_HEAD + 5 * k:_HEAD + 5 * k + 5] = [
-                P_g[0] + shift[0], P_g[1] + shift[1], u[0], u[1],
-                self._cos_sharp if flat else self._cos_cone]
+            x[_HEAD + _PRESS * k:_HEAD + _PRESS * (k + 1)] = press
             x[4] = k + 1
         x[1:3] = self.next_probe(x)
         x[0] = MOVED
