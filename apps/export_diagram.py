@@ -27,13 +27,16 @@ def names():
 
 
 def build(name, scenario_file=None):
-    """The named diagram, from the given task config file or the default."""
+    """The named diagram, from the given task config file or the default; a
+    task's diagram is the one it runs with: the policy its config names
+    (TaskSpec.perform_options), e.g. the force-guided search of the tight
+    peg-in-hole scenario."""
     from diagrams.compliant import MakeCompliantStation
     from diagrams.station import MakeStation
     from diagrams.tasks import TASKS, load_task_config, task_of_file
     if name in TASKS:
         config = checked("--scenario", load_task_config, name, scenario_file)
-        return TASKS[name].make(config).diagram
+        return TASKS[name].make(config, **TASKS[name].perform_options(config)).diagram
     task = checked("--scenario", task_of_file, scenario_file) if scenario_file else "peg_in_hole"
     scenario = checked("--scenario", load_task_config, task, scenario_file).scenario
     return MakeStation(scenario).diagram if name == "station" else \

@@ -39,6 +39,20 @@ def test_export_diagram_writes_dot(tmp_path, name):
     assert "plant" in out.read_text()
 
 
+def test_export_diagram_draws_the_policy_the_scenario_names(tmp_path):
+    """The tight scenario names the force-guided search: its diagram holds it;
+    the thesis scenario's (the residual) does not."""
+    from apps import export_diagram
+    dots = {}
+    for stem in ("peg_in_hole", "peg_in_hole_tight"):
+        out = tmp_path / f"{stem}.dot"
+        assert export_diagram.main(["peg_in_hole", "--scenario",
+                                    f"models/scenarios/{stem}.yaml", "--out", str(out)]) == 0
+        dots[stem] = out.read_text()
+    assert "force_search" in dots["peg_in_hole_tight"]
+    assert "force_search" not in dots["peg_in_hole"]
+
+
 def test_export_diagram_svg_when_dot_exists(tmp_path):
     if shutil.which("dot") is None:
         pytest.skip("graphviz `dot` is not installed (.ci/run installs it)")
