@@ -6,7 +6,6 @@ initial_torque, V_WC_desired, gravity=False, a nullspace stiffness below 1 and t
 diagnostics port. Every expectation is worked out by hand or from the definition
 (explicit inverses of the plant's M and J), not from the controller's code path."""
 
-import inspect
 import re
 
 import numpy as np
@@ -125,12 +124,21 @@ def test_a_plant_that_is_not_the_seven_joint_arm_is_refused():
         CartesianImpedanceController(free, "C")
 
 
-def test_the_defaults_are_the_shipped_scenarios():
-    """STYLE: a system's own default never disagrees with the shipped config."""
-    defaults = inspect.signature(CartesianImpedanceController).parameters
-    shipped = ControllerConfig()
-    for name in ("damping_ratio", "nullspace_stiffness", "coriolis", "torque_rate_limit"):
-        assert defaults[name].default == getattr(shipped, name), name
+def test_the_defaults_are_the_shipped_scenarios(plant):
+    """STYLE: a system's own default never disagrees with the shipped config. A
+    controller built with its defaults acts as one given ControllerConfig()'s values
+    (a moving arm away from q0 and the set point, where every one of them acts)."""
+    c = ControllerConfig()
+    shipped = dict(damping_ratio=c.damping_ratio, nullspace_stiffness=c.nullspace_stiffness,
+                   coriolis=c.coriolis, torque_rate_limit=c.torque_rate_limit)
+    torques = []
+    for kw in (dict(), shipped):
+        ctrl, ctx = _context(plant, Q, V, **kw)
+        pc = plant.CreateDefaultContext()
+        plant.SetPositions(pc, Q0)
+        ctrl.GetInputPort("X_WC_desired").FixValue(ctx, plant.GetFrameByName(TOOL_FRAME).CalcPoseInWorld(pc))
+        torques.append(np.concatenate([ctrl.desired_torque(ctx), ctrl.limit(np.full(7, 50.0), np.zeros(7))]))
+    np.testing.assert_array_equal(torques[0], torques[1])
 
 
 # -- the control law -----------------------------------------------------------
@@ -210,3 +218,15 @@ def test_the_diagnostics_flag_each_saturated_joint(plant):
     np.testing.assert_array_equal(d[13:20], (np.abs(tau_d) > ARM_EFFORT_LIMITS).astype(float))
     assert 0 < d[13:20].sum() < 7
     assert d[20] == 0.0
+
+
+def test_a_joint_exactly_at_its_limit_is_not_flagged(plant):
+    """Clipping leaves a torque equal to its limit unchanged: not saturated. The
+    limits are set to the very values a first controller asks for."""
+    ctrl, ctx = _context(plant, Q, V, nullspace_stiffness=0.0)
+    tau_d = ctrl.desired_torque(ctx)
+    limits = np.abs(tau_d)
+    ctrl, ctx = _context(plant, Q, V, nullspace_stiffness=0.0, torque_limits=limits)
+    d = ctrl.GetOutputPort("diagnostics").Eval(ctx)
+    np.testing.assert_array_equal(np.abs(d[6:13]), limits)
+    np.testing.assert_array_equal(d[13:20], np.zeros(7))
