@@ -7,6 +7,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
 from diagrams.peg_in_hole import PegInHoleConfig
 from systems.peg_in_hole.measured_insertion import MeasuredInsertion
 
@@ -48,5 +52,17 @@ def test_the_width_is_the_sum_of_both_fingers_at_least_the_minimum():
     X = RigidTransform([0.5, 0.0, 0.001])
     assert _success(s, X, [0.01, 0.01, 0.0, 0.0]) == 1           # exactly 20 mm
     assert _success(s, X, [0.015, 0.004, 0.0, 0.0]) == 0         # 19 mm
-    assert _success(s, X, [0.004, 0.017, 0.0, 0.0]) == 1         # 21 mm, unevenly
-    assert _success(s, X, [0.017, 0.002, 0.0, 0.0]) == 0         # 19 mm, unevenly
+    assert _success(s, X, [0.017, 0.004, 0.0, 0.0]) == 1         # 21 mm, unevenly
+    assert _success(s, X, [0.002, 0.017, 0.0, 0.0]) == 0         # 19 mm, unevenly
+
+
+def test_its_pose_input_connects_to_a_pose_output_in_a_diagram():
+    """The X_WC input takes a RigidTransform from another system (the controller's
+    X_WC in the task diagrams): 4 mm above a bottom at 0 is a success."""
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(RigidTransform([0.5, 0.0, 0.004]))))
+    s = builder.AddSystem(MeasuredInsertion(0.0))
+    builder.Connect(source.get_output_port(), s.GetInputPort("X_WC"))
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    assert s.GetOutputPort("success").Eval(s.GetMyContextFromRoot(ctx))[0] == 1

@@ -49,7 +49,7 @@ def test_the_search_and_touch_band_refusals():
     with pytest.raises(ValueError, match=r"^search_radius must be >= align_radius$"):
         NominalRegionPolicy(hole_depth=DEPTH, align_radius=0.004, search_radius=0.003)
     for band in ((0.001, 0.002, 0.003), (0.001,), (-0.001, 0.002)):
-        with pytest.raises(ValueError, match=re.escape("touch_band must be (below, above) >= 0 (m)")):
+        with pytest.raises(ValueError, match="^" + re.escape("touch_band must be (below, above) >= 0 (m)") + "$"):
             NominalRegionPolicy(hole_depth=DEPTH, touch_band=band)
     # The boundaries themselves are allowed: a search zone no wider than the opening,
     # a band of zero on one side.
