@@ -12,6 +12,7 @@ import pytest
 
 from classification.schema import CHANNELS, Demonstration
 from classification.task_parameters import (
+    _unwrap_with_gaps, _valid_samples, resting_segments, _wrap,
     ExtractionConfig, ObjectPose, ObjectTrack, PickAndPlaceParameters, TableFrame, TaskParameterError,
     _arrival_at_axis, _yaw_at_arrival, _yaw_of_quaternions, extract_task_parameters, load_table_frame,
     object_track, to_world)
@@ -80,9 +81,11 @@ def test_the_arrival_is_after_the_last_sample_off_the_axis_before_the_end_rest()
     p[[11, 15], 0] = 0.02
     track = _track(np.arange(20) * DT, np.zeros(20), p)
     assert _arrival_at_axis(track, np.zeros(2), (10, 20), 0.005) == 10
-    p[:10, 0] = 0.0                                           # never off the axis: from the start
+    p[:10, 0] = 0.0
     p[3, 0] = 0.02
     assert _arrival_at_axis(_track(np.arange(20) * DT, np.zeros(20), p), np.zeros(2), (10, 20), 0.005) == 4
+    p[3, 0] = 0.0                                             # never off the axis: from the start
+    assert _arrival_at_axis(_track(np.arange(20) * DT, np.zeros(20), p), np.zeros(2), (10, 20), 0.005) == 0
 
 
 # -- samples -----------------------------------------------------------------------------
@@ -141,3 +144,161 @@ def test_the_yaw_on_a_tilted_table_is_the_heading_of_the_objects_x_axis():
     w = to_world(params, TableFrame(xyz=[0, 0, 0], rpy=[0.0, 0.3, 0.0]))
     assert w.pick.yaw == pytest.approx(math.pi / 2, abs=1e-12)
     assert w.place.yaw == pytest.approx(0.0, abs=1e-12)       # x_T -> (cos 0.3, 0, -sin 0.3)
+
+
+# -- poses and angles ------------------------------------------------------------------------
+
+def test_an_object_pose_is_a_float_3_vector_and_a_yaw_in_minus_pi_to_pi():
+    pose = ObjectPose([[1, 2, 3]], 1.5 * math.pi)
+    assert pose.position.shape == (3,) and pose.position.dtype == np.float64
+    np.testing.assert_array_equal(pose.position, [1.0, 2.0, 3.0])
+    assert pose.yaw == pytest.approx(-0.5 * math.pi, abs=1e-12)
+    assert _wrap(-math.pi) == pytest.approx(math.pi, abs=1e-12)          # (-pi, pi]: pi stays
+    assert _wrap(2.5 * math.pi) == pytest.approx(0.5 * math.pi, abs=1e-12)
+    assert _wrap(-3.5 * math.pi) == pytest.approx(0.5 * math.pi, abs=1e-12)
+
+
+# -- unwrapping -------------------------------------------------------------------------------
+
+def _wrapped(yaw):
+    return np.angle(np.exp(1j * np.asarray(yaw)))
+
+
+def test_unwrapping_keeps_the_first_sample_and_unwraps_the_second():
+    yaw = np.array([-3.0] * 9 + [-3.0 - 0.3])                 # a last step of -0.3 rad across -pi
+    np.testing.assert_allclose(_unwrap_with_gaps(np.arange(10) * DT, _wrapped(yaw), DT), yaw, atol=1e-12)
+    yaw = np.array([3.0, 3.3, 3.3, 3.3])                      # across +pi at the second sample
+    np.testing.assert_allclose(_unwrap_with_gaps(np.arange(4) * DT, _wrapped(yaw), DT), yaw, atol=1e-12)
+
+
+def test_without_a_gap_each_sample_is_nearest_the_one_before():
+    """+3 rad a frame for 6 frames, then -0.5: without a gap the nearest multiple to the
+    previous sample is the truth (-0.5, not +5.78, which an extrapolation would pick)."""
+    yaw = np.concatenate([np.zeros(10), 3.0 * np.arange(1, 7), [17.5, 17.5]])
+    t = np.arange(len(yaw)) * DT
+    np.testing.assert_allclose(_unwrap_with_gaps(t, _wrapped(yaw), DT), yaw, atol=1e-9)
+
+
+@pytest.mark.parametrize("lost", [2, 9])
+def test_across_a_lost_frame_the_rate_before_it_is_extrapolated(lost):
+    """2 rad a frame; frame ``lost`` missing: the step across it is 4 rad (> pi), which
+    only the extrapolated rate recovers (also right after the first two samples)."""
+    yaw_all = 2.0 * np.arange(16)
+    keep = np.arange(16) != lost
+    t = (np.arange(16) * DT)[keep]
+    np.testing.assert_allclose(_unwrap_with_gaps(t, _wrapped(yaw_all[keep]), DT), yaw_all[keep], atol=1e-9)
+
+
+# -- valid samples, resting segments ----------------------------------------------------------
+
+def test_an_unknown_held_repeats_is_refused_naming_the_choices():
+    with pytest.raises(ValueError, match=r"^held_repeats must be 'auto', 'dropouts' or 'data', not 'x'$"):
+        _valid_samples(_still_demo().values, ExtractionConfig(held_repeats="x"))
+
+
+def test_a_track_with_exactly_half_its_frames_repeated_is_noisy():
+    """'auto': noise-free only when MORE than half of the frames repeat a channel; at
+    exactly half (5 of 10) the exact repeats are dropouts."""
+    rng = np.random.default_rng(0)
+    d = _still_demo(10)
+    obj = CHANNELS.index("obj_x")
+    d.values[:, obj:obj + 7] += rng.normal(0, 1e-4, (10, 7))
+    for i in (2, 4, 6, 8, 9):
+        d.values[i, obj:obj + 7] = d.values[i - 1, obj:obj + 7]
+    assert list(_valid_samples(d.values, ExtractionConfig())) == [True, True, False, True, False,
+                                                                  True, False, True, False, False]
+
+
+def test_two_valid_samples_make_a_track_one_does_not():
+    d = _still_demo(2)
+    obj = CHANNELS.index("obj_x")
+    d.values[1, obj] = 0.001
+    assert len(object_track(d).t) == 2
+    d.values[1, obj:] = np.nan
+    with pytest.raises(TaskParameterError, match=r"^demonstration: fewer than 2 valid motion-capture samples$"):
+        object_track(d)
+
+
+def test_a_rest_is_judged_over_the_whole_window():
+    """Creeping at 9.5 mm/s: over the 0.5 s window (7 samples each side at 30 Hz,
+    0.233 s) the ends are 2.2 mm from the median, beyond the 2 mm rest radius: never at
+    rest (over a 1/3-shorter window it would be)."""
+    t = np.arange(90) * DT
+    p = np.zeros((90, 3))
+    p[:, 0] = 0.0095 * t
+    assert resting_segments(_track(t, np.zeros(90), p)) == []
+
+
+@pytest.mark.parametrize("rate, rests", [(6.0, True), (2.0, False)])
+def test_a_window_needs_three_samples(rate, rests):
+    """Still, sampled at 6 Hz: each 0.5 s window but the two at the ends (2 samples)
+    holds 3 samples, a rest; at 2 Hz a window holds one."""
+    t = np.arange(0, 3.0, 1 / rate)
+    segments = resting_segments(_track(t, np.zeros(len(t))))
+    assert (segments == [(1, len(t) - 1)]) if rests else (segments == [])
+
+
+def test_a_gap_longer_than_max_gap_splits_a_rest_and_one_of_max_gap_does_not():
+    t = np.arange(180) * DT                                   # still for 6 s
+    long_gap = np.concatenate([t[:60], t[60:] + 1.5])         # 2 s, a 1.5 s gap, 4 s
+    assert resting_segments(_track(long_gap, np.zeros(180))) == [(0, 60), (60, 180)]
+    exact = np.concatenate([t[:61], t[90:]])                  # from 2.0 s to 3.0 s: exactly 1.0 s
+    assert exact[61] - exact[60] == 1.0
+    assert resting_segments(_track(exact, np.zeros(len(exact)))) == [(0, len(exact))]
+
+
+def test_a_rest_needs_its_samples_and_its_duration():
+    """Defaults: 5 samples and 0.3 s. 5 samples over 0.4 s (10 Hz, after 3 s of motion)
+    count; 6 samples over 0.3125 s (16 Hz) count; 8 samples over 0.233 s (30 Hz) do not."""
+    for rate, n, kept in ((10.0, 5, True), (16.0, 6, True), (30.0, 8, False)):
+        t_move = np.arange(0, 3.0, 1 / 30)
+        t_rest = 3.5 + np.arange(n) / rate
+        t = np.concatenate([t_move, t_rest])
+        p = np.zeros((len(t), 3))
+        p[:len(t_move), 0] = -0.05 * (3.0 - t_move)            # 5 cm/s toward the rest point
+        p[len(t_move):, 0] = 0.0
+        segments = resting_segments(_track(t, np.zeros(len(t)), p))
+        assert (segments[-1] == (len(t_move), len(t))) if kept else all(a < len(t_move) for a, _ in segments), rate
+
+
+# -- what the refusals say ----------------------------------------------------------------------
+
+def _moving_demo(x, source=None):
+    """The object at x(t) (m) along T's x, 30 Hz, 4 s, level, no noise."""
+    d = _still_demo(120)
+    obj = CHANNELS.index("obj_x")
+    d.values[:, obj] = x(d.t)
+    d.values[:, obj + 1] = 1e-9 * np.arange(120)             # no exact repeats
+    return Demonstration(t=d.t, values=d.values, source=source)
+
+
+def test_never_at_rest_says_for_how_long_and_within_what():
+    d = _moving_demo(lambda t: 5.0 * t, source="fast.csv")   # 5 m/s: 1.2 m over a window
+    with pytest.raises(TaskParameterError,
+                       match=r"^fast\.csv: the object is never at rest for 0\.3 s \(within 500\.0 mm\)$"):
+        extract_task_parameters(d, "pick_and_place", ExtractionConfig(rest_radius=0.5))
+
+
+def test_first_seen_moving_says_from_when_it_rests():
+    """5 cm/s until t = 2 s, then still: the first window (+-7 samples) within 2 mm of its
+    median is sample 66's (sample 59 is 1.7 mm off, 58 3.3 mm): t = 2.20 s."""
+    d = _moving_demo(lambda t: -0.05 * np.clip(2.0 - t, 0.0, None))
+    with pytest.raises(TaskParameterError, match=r"^demonstration: the object is first seen moving "
+                       r"\(first at rest from t = 2\.20 s\); its pick pose was not observed$"):
+        extract_task_parameters(d, "pick_and_place")
+
+
+def test_last_seen_moving_says_until_when_it_rested():
+    """Still until t = 2 s, then 5 cm/s to the end (3.97 s): the last resting window is
+    sample 54's (t = 1.80 s)."""
+    d = _moving_demo(lambda t: 0.05 * np.clip(t - 2.0, 0.0, None), source="late.csv")
+    with pytest.raises(TaskParameterError, match=r"^late\.csv: the object is last seen moving \(at t = 3\.97 s, "
+                       r"last at rest until 1\.80 s\); its end pose was not observed$"):
+        extract_task_parameters(d, "pick_and_place")
+
+
+def test_a_recording_may_start_at_any_time():
+    d = _still_demo(60)
+    d = Demonstration(t=d.t + 10.0, values=d.values)
+    params = extract_task_parameters(d, "pick_and_place", ExtractionConfig(held_repeats="data"))
+    np.testing.assert_array_equal(params.pick.position, [0.0, 0.0, 0.0])
