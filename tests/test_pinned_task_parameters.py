@@ -272,10 +272,11 @@ def _moving_demo(x, source=None):
     return Demonstration(t=d.t, values=d.values, source=source)
 
 
-def test_never_at_rest_says_for_how_long_and_within_what():
-    d = _moving_demo(lambda t: 5.0 * t, source="fast.csv")   # 5 m/s: 1.2 m over a window
+@pytest.mark.parametrize("source, name", [("fast.csv", r"fast\.csv"), (None, "demonstration")])
+def test_never_at_rest_says_for_how_long_and_within_what(source, name):
+    d = _moving_demo(lambda t: 5.0 * t, source=source)       # 5 m/s: 1.2 m over a window
     with pytest.raises(TaskParameterError,
-                       match=r"^fast\.csv: the object is never at rest for 0\.3 s \(within 500\.0 mm\)$"):
+                       match=f"^{name}: the object is never at rest for 0\\.3 s \\(within 500\\.0 mm\\)$"):
         extract_task_parameters(d, "pick_and_place", ExtractionConfig(rest_radius=0.5))
 
 
@@ -288,11 +289,12 @@ def test_first_seen_moving_says_from_when_it_rests():
         extract_task_parameters(d, "pick_and_place")
 
 
-def test_last_seen_moving_says_until_when_it_rested():
+@pytest.mark.parametrize("source, name", [("late.csv", r"late\.csv"), (None, "demonstration")])
+def test_last_seen_moving_says_until_when_it_rested(source, name):
     """Still until t = 2 s, then 5 cm/s to the end (3.97 s): the last resting window is
     sample 54's (t = 1.80 s)."""
-    d = _moving_demo(lambda t: 0.05 * np.clip(t - 2.0, 0.0, None), source="late.csv")
-    with pytest.raises(TaskParameterError, match=r"^late\.csv: the object is last seen moving \(at t = 3\.97 s, "
+    d = _moving_demo(lambda t: 0.05 * np.clip(t - 2.0, 0.0, None), source=source)
+    with pytest.raises(TaskParameterError, match=f"^{name}" + r": the object is last seen moving \(at t = 3\.97 s, "
                        r"last at rest until 1\.80 s\); its end pose was not observed$"):
         extract_task_parameters(d, "pick_and_place")
 
