@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from interruptible import take_ctrl_c
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -16,7 +18,8 @@ def test_step_response_ctrl_c_exits_130_and_writes_the_records_done(tmp_path):
     kps = [str(1000 + 50 * i) for i in range(40)]          # about 15 s of work: Ctrl-C comes first
     p = subprocess.Popen([sys.executable, "-m", "apps.step_response", "--kp", *kps, "--substeps", "10",
                           "--json", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"})
+                         env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"},
+                         preexec_fn=take_ctrl_c)
     # the progress bar appears once the measurements (inside the results writer) start
     t0, seen = time.monotonic(), ""
     while "gains" not in seen and time.monotonic() - t0 < 120:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from interruptible import take_ctrl_c
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -119,7 +120,7 @@ def test_ctrl_c_after_one_trial_keeps_it_and_the_rerun_resumes_the_other(tmp_pat
            "--num-cpus", "2"]
     try:
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+                                text=True, preexec_fn=take_ctrl_c)
         deadline = time.monotonic() + 240
         while run_status(out / short.name, short.config) != "finished":
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()

@@ -15,20 +15,15 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
 from diagrams.scenario import ControllerConfig, Scenario
-from diagrams.station import TOOL_FRAME, MakeControllerPlant, MakeStation
+from diagrams.station import TOOL_FRAME
 from models.panda import ARM_EFFORT_LIMITS
 from systems.control.cartesian_impedance_controller import (CartesianImpedanceController,
                                                             rotation_vector, solve_spd)
+# The posture away from q0, the velocity (rad, rad/s) and the controller's plant (a
+# module fixture) of the nullspace and damping tests.
+from test_pinned_controller import Q, V, plant  # noqa: F401
 
 Q0 = np.array(Scenario().robot.q0)
-Q = Q0 + np.array([0.10, -0.15, 0.08, 0.12, -0.05, 0.09, -0.20])     # rad, away from q0
-V = np.array([0.30, -0.20, 0.10, 0.40, -0.50, 0.20, 0.10])           # rad/s
-
-
-@pytest.fixture(scope="module")
-def plant():
-    scenario = Scenario()
-    return MakeControllerPlant(scenario, MakeStation(scenario).scene)
 
 
 def _context(plant, q, v, V_des=None, **kw):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from interruptible import take_ctrl_c
 
 from classification.schema import CHANNELS, HAND_CHANNELS, DemonstrationError
 from frontend.video import extra_available
@@ -389,7 +390,8 @@ def test_ctrl_c_during_extraction_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "out" / "demo.csv"
     p = subprocess.Popen([sys.executable, "-m", "apps.extract", str(r["video"]), "--object-track", str(r["track"]),
                           "--camera-calibration", str(r["calibration"]), "--out", str(out), "--json", str(tmp_path / "s.json")],
-                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=take_ctrl_c)
     t0, seen = time.monotonic(), ""
     while "frames:" not in seen and time.monotonic() - t0 < 120:
         seen += os.read(p.stderr.fileno(), 4096).decode(errors="replace")
