@@ -99,6 +99,19 @@ def _processes_mentioning(text: str) -> list[int]:
     return found
 
 
+def _status_while_written(folder, config):
+    """run_status of a run folder that another process is writing: "being set up" while
+    the folder exists before its config.yaml does (the trainer writes it atomically once
+    the folder is there, so a poll can fall between the two)."""
+    from training.train import RunFolderError, run_status
+    try:
+        return run_status(folder, config)
+    except RunFolderError:
+        if (Path(folder) / "config.yaml").exists():
+            raise
+        return "being set up"
+
+
 def test_ctrl_c_after_one_trial_keeps_it_and_the_rerun_resumes_the_other(tmp_path):
     """SIGINT to `apps.experiments sweep` once the short trial has finished: exit 130, the
     finished run folder intact, the long one cancelled after a checkpoint, no Ray process
@@ -122,7 +135,7 @@ def test_ctrl_c_after_one_trial_keeps_it_and_the_rerun_resumes_the_other(tmp_pat
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, preexec_fn=take_ctrl_c)
         deadline = time.monotonic() + 240
-        while run_status(out / short.name, short.config) != "finished":
+        while _status_while_written(out / short.name, short.config) != "finished":
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
