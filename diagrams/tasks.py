@@ -210,8 +210,9 @@ def check_renamed_keys(task: str, path=None, data=None) -> None:
 def check_reset_options(task: str, options: dict) -> None:
     """Refuse reset options that ``task``'s reset does not take (ValueError,
     one line): a renamed one (TaskSpec.renamed_reset) naming what to give
-    now, an unknown one naming those it takes, an ``estimate`` of another
-    type than its TaskSpec.estimate_type."""
+    now, an unknown one naming those it takes. (An ``estimate`` of another
+    type than the task's is refused where it is used:
+    diagrams.task_diagram.GivenEstimate.)"""
     spec = TASKS[task]
     renamed = dict(spec.renamed_reset)
     takes = ("estimate",) + tuple(spec.reset_options)
@@ -220,10 +221,6 @@ def check_reset_options(task: str, options: dict) -> None:
             raise ValueError(f"{task} reset option {key} is now {renamed[key]}")
         if key not in takes:
             raise ValueError(f"{task} reset takes no option {key!r} (it takes {', '.join(takes)})")
-    estimate = options.get("estimate")
-    if estimate is not None and not isinstance(estimate, spec.estimate_type):
-        raise ValueError(f"{task} reset option estimate must be a "
-                         f"{spec.estimate_type.__name__}, not a {type(estimate).__name__}")
 
 
 def task_of_file(path) -> str:

@@ -169,7 +169,8 @@ CASES = {
         {("panda_state", "actuation"): True}, _check_torque_driver),
     ForceGuidedSearch: (
         lambda: ForceGuidedSearch(SearchGeometry(top=0.13, lam=0.5, inserted_below=0.12,
-                                                 max_translation=0.01, continue_threshold=0.003)),
+                                                 max_translation=0.01, continue_threshold=0.003,
+                                                 peg_radius=0.025, hole_radius=0.0255)),
         {"observations": np.r_[np.zeros(7), 0.0, 0.0, 0.14, np.zeros(8)], "a_n": np.zeros(6),
          "region": [3], "step_done": [1]},
         {"a_l": 6, "phase": 1, "probes": 1}, {("observations", "a_l"): True,

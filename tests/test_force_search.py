@@ -15,7 +15,7 @@ from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
 
 TOP = 0.13
 GEOMETRY = SearchGeometry(top=TOP, lam=0.5, inserted_below=0.12, max_translation=0.01,
-                          continue_threshold=0.003)
+                          continue_threshold=0.003, peg_radius=0.025, hole_radius=0.0255)
 DESCEND = np.array([0, 0, -0.02, 0, 0, 0])     # the nominal's proposal above the touch band
 TOUCH = np.array([0, 0, -0.003, 0, 0, 0])      # ... and within it
 

@@ -67,16 +67,16 @@ class SearchGeometry:
     the distance (m) from the peg bottom to where it pivots when it tilts in
     the hand (the fingers' pads; 0 for a welded peg): a tilt t (the horizontal
     components of the peg axis, pointing from the bottom to the hand, less the
-    model's) puts the bottom at -pivot_length t from the model's; and the
-    radii of the peg and the hole (m)."""
+    model's) puts the bottom at -pivot_length t from the model's; the radii
+    of the peg and the hole (m; the clearance is their difference)."""
     top: float
     lam: float
     inserted_below: float
     max_translation: float
     continue_threshold: float
+    peg_radius: float
+    hole_radius: float
     pivot_length: float = 0.0
-    peg_radius: float = 0.025
-    hole_radius: float = 0.0255
 
 
 class ForceGuidedSearch(LeafSystem):
@@ -109,8 +109,9 @@ class ForceGuidedSearch(LeafSystem):
     height while a probe moves; ``press_depth`` below the contact height a
     probe aims at; ``unsupported_depth`` below where a press that found no
     support starts the next one aims (the peg may be entering the hole);
-    ``contact_force`` (N) of upward force that counts as resting on the block; ``drop_depth`` below the contact height at which the
-    peg is in the hole; ``insert_step`` per step down in the hole;
+    ``contact_force`` (N) of upward force that counts as resting on the
+    block; ``drop_depth`` below the contact height at which the peg is in
+    the hole; ``insert_step`` per step down in the hole;
     ``max_presses`` read at most; ``time_step`` (s) of the sub-stepper's tick."""
 
     def __init__(self, geometry: SearchGeometry, *, touch_depth: float = 0.0015,
@@ -227,8 +228,9 @@ class ForceGuidedSearch(LeafSystem):
         return cost + self._cap * (np.hypot(d[:, 0], d[:, 1]) < self._clearance)
 
     def candidate_cost(self, x) -> np.ndarray:
-        """Per candidate hole centre, the summed press_cost of the presses
-        read (the state keeps the sum)."""
+        """Per candidate hole centre, the summed press_cost of every press
+        read: the state keeps the sum, so that a decision does not score the
+        presses again (``presses`` holds only the last max_presses)."""
         return np.asarray(x[_HEAD + _PRESS * self._max:], float)
 
     def next_probe(self, x) -> np.ndarray:
