@@ -34,7 +34,8 @@ def build_parser():
                    help="nominal (residual 0), spiral (scripted Archimedean search), "
                         "force_search (lift, move, press and read the contact moment: the "
                         "scenario's force_search:, inside the Drake diagram), or "
-                        "residual:PATH (a trained actor, run inside the Drake diagram); "
+                        "residual:PATH (a trained actor, run inside the Drake diagram, on top of "
+                        "the base its file records: the nominal or the force search); "
                         "a comma-separated list runs each on the same seeds")
     p.add_argument("--episodes", type=positive_int, default=20, help="number of episodes (default 20)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the first episode; episode i uses seed+i")

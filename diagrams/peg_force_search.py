@@ -5,6 +5,9 @@ residual acts (systems.peg_in_hole.force_guided_search)."""
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+from pydrake.systems.primitives import Adder, Gain, Saturation
+
 from systems.peg_in_hole.force_guided_search import ForceGuidedSearch, SearchGeometry
 
 
@@ -54,11 +57,13 @@ def searching(config):
     return dataclasses.replace(config, observation=observation).validate()
 
 
-def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, substepper):
+def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, substepper,
+                         residual: bool = False):
     """Add the search (config: a PegInHoleConfig observing wrench and tilt, its
     mixer in region mode) and wire it: the observer's observations, the
     nominal's proposal and region, the sub-stepper's step_done in; its a_l
-    into the mixer. Returns the system."""
+    into the mixer, or with ``residual`` the sum of AddResidualOverSearch.
+    Returns (the system, the input port of the learned residual a_r or None)."""
     o, m = config.observation, config.mixer
     if not (o.wrench and o.tilt and o.history == 1):
         raise ValueError("the force search reads the wrench and the tilt: the task must "
@@ -79,5 +84,24 @@ def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, subst
     builder.Connect(nominal.GetOutputPort("a_n"), search.GetInputPort("a_n"))
     builder.Connect(nominal.GetOutputPort("region"), search.GetInputPort("region"))
     builder.Connect(substepper.GetOutputPort("step_done"), search.GetInputPort("step_done"))
-    builder.Connect(search.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
-    return search
+    if not residual:
+        builder.Connect(search.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
+        return search, None
+    return search, AddResidualOverSearch(builder, search, mixer, m.residual_scale)
+
+
+def AddResidualOverSearch(builder, search, mixer, scale: float):
+    """A learned residual on top of the search: the mixer's a_l = clip(a_search
+    + ``scale`` a_r, -1, 1), a_r in [-1, 1] (6; at ``scale`` 1 a full a_r moves
+    the peg as far as the search's own full command). Drake primitives (Gain,
+    Adder, Saturation). Returns the input port of a_r."""
+    if not 0 < scale <= 1:
+        raise ValueError(f"the residual's scale over the search must be in (0, 1] (got {scale})")
+    gain = builder.AddNamedSystem("residual_scale", Gain(scale, 6))
+    total = builder.AddNamedSystem("search_plus_residual", Adder(2, 6))
+    clip = builder.AddNamedSystem("a_l_clip", Saturation(-np.ones(6), np.ones(6)))
+    builder.Connect(search.GetOutputPort("a_l"), total.get_input_port(0))
+    builder.Connect(gain.get_output_port(), total.get_input_port(1))
+    builder.Connect(total.get_output_port(), clip.get_input_port())
+    builder.Connect(clip.get_output_port(), mixer.GetInputPort("a_l"))
+    return gain.get_input_port()

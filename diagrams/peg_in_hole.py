@@ -49,6 +49,9 @@ class MixerConfig:
     # Depth (m below the block top, estimated frame) from which the nominal
     # descent alone drives (lambda = 1); 0 lets the residual act everywhere.
     inserted_depth: float = 0.010
+    # A learned residual on top of the force-guided search adds this times its
+    # a_r (in [-1, 1]) to the search's a_l (diagrams.peg_force_search).
+    residual_scale: float = 1.0
 
 
 @dataclass
@@ -132,6 +135,8 @@ class PegInHoleConfig:
         require(self, self.policy in POLICIES, "policy", f"must be one of {', '.join(POLICIES)}")
         self.observation.validate()
         self.force_search.validate()
+        require(self, 0 < self.mixer.residual_scale <= 1, "mixer",
+                "residual_scale must be in (0, 1]")
         s = self.spiral
         require(self, min(s.pitch, s.arc_step, s.max_radius, s.inside_depth) > 0, "spiral",
                 "pitch, arc_step, max_radius and inside_depth must be positive (m)")
@@ -181,7 +186,8 @@ class PegInHoleDiagram(TaskDiagram):
 
 
 def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
-                  force_search: bool = False) -> PegInHoleDiagram:
+                  force_search: bool = False,
+                  residual_input: bool = False) -> PegInHoleDiagram:
     """Input ``a_l`` (6, residual action in [-1, 1]) unless ``residual_actor``
     (a models.residual_actor.ResidualActor) is given: then a ResidualPolicy
     system computes a_l from the observations inside the diagram. Outputs
@@ -192,7 +198,12 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     sub-stepper plan. With ``force_search`` the force-guided search
     (diagrams.peg_force_search) computes a_l inside the diagram instead; the
     diagram then observes what the search reads, the wrench and the tilt
-    (``observations`` of 18), whatever ``config.observation`` says."""
+    (``observations`` of 18), whatever ``config.observation`` says. A learned
+    residual then sits on top of the search (its a_l plus
+    ``mixer.residual_scale`` times the residual's, AddResidualOverSearch):
+    ``residual_actor`` trained on that base inside the diagram, or with
+    ``residual_input`` the input ``a_l`` (the search's own command is then
+    the output ``a_search``)."""
     config = (searching(config) if force_search else dataclasses.replace(config)).validate()
     scene = config.scene
     builder = DiagramBuilder()
@@ -241,16 +252,25 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
             [0.0, config.squeeze_force]))
         builder.Connect(squeeze.get_output_port(), station.GetInputPort("gripper_command"))
     residual = search = None
+    if residual_input and residual_actor is not None:
+        raise ValueError("one of residual_actor and residual_input")
+    if residual_actor is not None and residual_actor.base != ("force_search" if force_search
+                                                              else "nominal"):
+        raise ValueError(f"the residual actor was trained on the {residual_actor.base} base; "
+                         f"this diagram's is {'force_search' if force_search else 'nominal'}")
+    if (force_search and residual_actor is not None
+            and residual_actor.residual_scale != config.mixer.residual_scale):
+        raise ValueError(f"the residual actor was trained at mixer.residual_scale "
+                         f"{residual_actor.residual_scale}; this task's is "
+                         f"{config.mixer.residual_scale}")
+    a_l = mixer.GetInputPort("a_l")             # where the learned residual goes
     if force_search:
-        if residual_actor is not None:
-            raise ValueError("one of residual_actor and force_search")
-        search = AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer,
-                                      substepper)
-        builder.ExportOutput(search.GetOutputPort("a_l"), "a_l")
+        learned = residual_input or residual_actor is not None
+        search, a_l = AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer,
+                                           substepper, residual=learned)
+        builder.ExportOutput(search.GetOutputPort("a_l"), "a_search" if learned else "a_l")
         builder.ExportOutput(search.GetOutputPort("phase"), "phase")
-    elif residual_actor is None:
-        builder.ExportInput(mixer.GetInputPort("a_l"), "a_l")
-    else:
+    if residual_actor is not None:
         from systems.peg_in_hole.residual_policy import ResidualPolicy
         if residual_actor.observation_size != o.size or residual_actor.history != 1:
             raise ValueError(
@@ -260,8 +280,10 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
                 "diagrams.baselines.ActorPolicy)")
         residual = builder.AddNamedSystem("residual_policy", ResidualPolicy(residual_actor))
         builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
-        builder.Connect(residual.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
+        builder.Connect(residual.GetOutputPort("a_l"), a_l)
         builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
+    elif a_l is not None and (residual_input or not force_search):
+        builder.ExportInput(a_l, "a_l")
     for name in ("observations", "reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
     builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")
@@ -276,8 +298,9 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
                             observer=observer, nominal=nominal, mixer=mixer, residual=residual,
                             search=search, estimate_system=observer,
                             estimate_parameter=observer.estimate_parameter,
-                            takes_residual=residual is None and search is None,
-                            computes_residual=residual is not None or search is not None)
+                            takes_residual=residual is None and (search is None or residual_input),
+                            computes_residual=residual is not None or (search is not None
+                                                                       and not residual_input))
 
 
 def initial_peg_position(config: PegInHoleConfig, rng) -> np.ndarray:

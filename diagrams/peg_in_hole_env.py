@@ -37,14 +37,23 @@ class PegInHoleEnv(gym.Env):
     ``lateral_penalty`` (per m, default 0) is training shaping: minus it times
     the peg bottom's horizontal distance from the hole axis (true frame). The
     thesis's reward hardly sees that distance on the block top: -||p_HP|| is
-    0.1300 m at the axis and 0.1301 m 5 mm off it."""
+    0.1300 m at the axis and 0.1301 m 5 mm off it.
+
+    ``base`` (models.residual_actor.BASES) is the scripted policy the residual
+    sits on: the nominal region policy (the mixer adds a_l to it), or the
+    force-guided search (the residual is added to the search's a_l, scaled by
+    ``mixer.residual_scale``; the task must then observe the wrench and the
+    tilt, which the search reads)."""
 
     metadata = {"render_modes": []}
 
     def __init__(self, config: PegInHoleConfig | None = None, action_penalty: float = 0.0,
                  action_dims: int = ACTION_SIZE, end_depth: float = 0.0,
-                 lateral_penalty: float = 0.0):
+                 lateral_penalty: float = 0.0, base: str = "nominal"):
         super().__init__()
+        from models.residual_actor import BASES
+        if base not in BASES:
+            raise ValueError(f"base must be one of {', '.join(BASES)}")
         if action_penalty < 0:
             raise ValueError("action_penalty must be >= 0")
         if lateral_penalty < 0:
@@ -56,7 +65,13 @@ class PegInHoleEnv(gym.Env):
             raise ValueError(f"action_dims must be one of {ACTION_DIMS}")
         self.config = config or PegInHoleConfig()
         self.action_penalty = float(action_penalty)
-        self.episode = TaskEpisode("peg_in_hole", self.config)
+        o = self.config.observation
+        if base == "force_search" and not (o.wrench and o.tilt):
+            raise ValueError("a residual over the force search observes what the search reads: "
+                             "the task's observation needs wrench and tilt")
+        self.base = base
+        self.episode = TaskEpisode("peg_in_hole", self.config, **(
+            dict(force_search=True, residual_input=True) if base == "force_search" else {}))
         hole_depth = self.config.scene.hole_depth
         self._end_height = hole_depth - end_depth if end_depth > 0 else None
         o = self.config.observation

@@ -15,7 +15,11 @@ from torch import nn
 from d2a_io.inputs import InputFileError, check_input_file
 
 FORMAT = "d2a-residual-actor"
-VERSION = 3                  # 3: records the observation (size, wrench, tilt, history)
+VERSION = 4                  # 3: records the observation (size, wrench, tilt, history); 4: the base
+#: The scripted policies a residual can sit on (the file's ``base``): the
+#: nominal region policy (diagrams.peg_in_hole's mixer adds a_l to it) or the
+#: force-guided search (diagrams.peg_force_search: a_l is added to the search's).
+BASES = ("nominal", "force_search")
 OBSERVATION_SIZE = 10
 ACTION_SIZE = 6
 ACTION_DIMS = (2, 3, 6)      # the leading components of the 6-D a_l that an actor drives
@@ -102,12 +106,20 @@ def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 class ResidualActor(nn.Module):
     """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6. One
     observation has len(obs_offset) components (10: the thesis's); ``wrench``
-    and ``tilt`` record which extras those are (diagrams.peg_in_hole.ObservationConfig)."""
+    and ``tilt`` record which extras those are (diagrams.peg_in_hole.ObservationConfig);
+    ``base`` the scripted policy it was trained on (one of BASES) and, over the
+    force search, ``residual_scale``: the share of a_r the search's a_l was
+    given in training (diagrams.peg_in_hole.MixerConfig.residual_scale)."""
 
     def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE,
                  obs_offset=OBS_OFFSET, obs_scale=OBS_SCALE, wrench: bool = False,
-                 tilt: bool = False):
+                 tilt: bool = False, base: str = "nominal", residual_scale: float = 1.0):
         super().__init__()
+        if base not in BASES:
+            raise ValueError(f"base = {base!r}: must be one of {', '.join(BASES)}")
+        if not 0 < residual_scale <= 1:
+            raise ValueError(f"residual_scale = {residual_scale!r}: must be in (0, 1]")
+        self.base, self.residual_scale = base, float(residual_scale)
         if len(obs_offset) != len(obs_scale):
             raise ValueError("obs_offset and obs_scale must have the same size")
         self.observation_size = len(obs_offset)
@@ -144,7 +156,8 @@ def save_actor(actor: ResidualActor, path) -> None:
     n = actor.observation_size
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
             "history": actor.history, "action_dims": actor.action_dims,
-            "observation_size": n, "wrench": actor.wrench, "tilt": actor.tilt,
+            "observation_size": n, "wrench": actor.wrench, "tilt": actor.tilt, "base": actor.base,
+            "residual_scale": actor.residual_scale,
             "obs_offset": actor.normalize.offset[:n].tolist(),
             "obs_scale": actor.normalize.scale[:n].tolist(),
             "state_dict": {k: v.detach().clone() for k, v in actor.mu.state_dict().items()}}
@@ -175,13 +188,20 @@ def load_actor(path, observation=None) -> ResidualActor:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise PolicyFileError(f"{path}: not a {FORMAT} file")
     version = data.get("version")
-    if version not in (1, 2, VERSION):
-        raise PolicyFileError(f"{path}: version {version} is not 1, 2 or {VERSION}")
+    if version not in (1, 2, 3, VERSION):
+        raise PolicyFileError(f"{path}: version {version} is not 1, 2, 3 or {VERSION}")
     offset, scale = ((OBS_OFFSET_V1, OBS_SCALE_V1) if version == 1 else
                      (data.get("obs_offset"), data.get("obs_scale")))
-    size = data.get("observation_size", OBSERVATION_SIZE) if version == VERSION else OBSERVATION_SIZE
-    wrench, tilt = (data.get("wrench", False), data.get("tilt", False)) if version == VERSION \
+    size = data.get("observation_size", OBSERVATION_SIZE) if version >= 3 else OBSERVATION_SIZE
+    wrench, tilt = (data.get("wrench", False), data.get("tilt", False)) if version >= 3 \
         else (False, False)
+    base, residual_scale = (data.get("base"), data.get("residual_scale")) if version >= 4 \
+        else ("nominal", 1.0)
+    if base not in BASES:
+        raise PolicyFileError(f"{path}: base {base!r} is not one of {', '.join(BASES)}")
+    if isinstance(residual_scale, bool) or not isinstance(residual_scale, (int, float)) or \
+            not 0 < residual_scale <= 1:
+        raise PolicyFileError(f"{path}: no valid residual_scale (in (0, 1]): {residual_scale!r}")
     if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= 4096 or \
             not isinstance(wrench, bool) or not isinstance(tilt, bool):
         raise PolicyFileError(f"{path}: no valid observation size and kind")
@@ -209,7 +229,8 @@ def load_actor(path, observation=None) -> ResidualActor:
         raise PolicyFileError(f"{path}: no weights ('state_dict')")
     try:
         actor = ResidualActor(hidden, history, action_dims, obs_offset=offset, obs_scale=scale,
-                              wrench=wrench, tilt=tilt)
+                              wrench=wrench, tilt=tilt, base=base,
+                              residual_scale=residual_scale)
     except (TypeError, ValueError) as e:
         raise PolicyFileError(f"{path}: {e}") from None
     try:

@@ -207,7 +207,10 @@ def make_inputs(d: Path) -> Path:
                        "bool": "seed: true\n", "huge": "td3:\n  learning_rate: 1e400\n", "scalar": "42\n",
                        "nested": "td3:\n  hidden: [[40]]\n", "negsteps": "td3:\n  total_steps: -3\n",
                        "flat": "batch_size: 3\n", "deep": "env:\n  end_depth: 0.5\n",
-                       "tag": "task:\n  scenario:\n    scene: !PickPlaceScene {}\n"}.items():
+                       "tag": "task:\n  scenario:\n    scene: !PickPlaceScene {}\n",
+                       "base": "env:\n  base: spiral\n",
+                       "base_obs": "env:\n  base: force_search\n",
+                       "rscale": "task:\n  mixer:\n    residual_scale: 1.5\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "binary.yaml").write_bytes(evil)
     # sweep specs (apps.experiments sweep)

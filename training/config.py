@@ -73,6 +73,12 @@ class EnvConfig:
     # Reward shaping (per m): minus this times the peg's horizontal distance
     # from the hole axis (diagrams.gym_env.PegInHoleEnv); 0: the thesis's reward.
     lateral_penalty: float = 0.0
+    # The scripted policy the residual sits on (models.residual_actor.BASES):
+    # the nominal region policy, or the force-guided search (the residual is
+    # added to the search's a_l, task.mixer.residual_scale times it; the task
+    # must observe the wrench and the tilt, with history 1, so that the actor
+    # runs inside the diagram).
+    base: str = "nominal"
 
 
 @dataclass
@@ -120,6 +126,14 @@ def check_config(c: TrainConfig) -> TrainConfig:
     from models.residual_actor import ACTION_DIMS
     if c.env.action_dims not in ACTION_DIMS:
         raise ValueError(f"env.action_dims = {c.env.action_dims}: choose one of {ACTION_DIMS}")
+    from models.residual_actor import BASES
+    if c.env.base not in BASES:
+        raise ValueError(f"env.base = {c.env.base!r}: choose one of {', '.join(BASES)}")
+    o = c.task.observation
+    if c.env.base == "force_search" and not (o.wrench and o.tilt and o.history == 1):
+        raise ValueError("env.base = 'force_search' needs task.observation with wrench and tilt "
+                         "true and history 1 (what the search reads; the actor runs inside the "
+                         "diagram)")
     try:
         c.task.validate()
     except (ValueError, KeyError) as e:

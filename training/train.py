@@ -68,7 +68,8 @@ def make_env(config: TrainConfig, rank: int):
     from training.resumable_env import ResumableReset
     env = ResumableReset(Monitor(PegInHoleEnv(config.task, action_penalty=e.action_penalty,
                                               action_dims=e.action_dims, end_depth=e.end_depth,
-                                              lateral_penalty=e.lateral_penalty)))
+                                              lateral_penalty=e.lateral_penalty,
+                                              base=e.base)))
     env.reset(seed=config.seed * 1000 + rank)      # seeds the env's generator
     return env
 
@@ -143,7 +144,9 @@ def export_actor(model, config: TrainConfig):
     offset, scale = observation_normalization(o.wrench, o.tilt)
     with torch.random.fork_rng(devices=[]):
         actor = ResidualActor(config.td3.hidden, o.history, config.env.action_dims,
-                              obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt)
+                              obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt,
+                              base=config.env.base,
+                              residual_scale=config.task.mixer.residual_scale)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 

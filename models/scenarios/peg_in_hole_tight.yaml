@@ -21,6 +21,12 @@ scenario:
     top_contact: hydroelastic
 horizon: 60
 hole_xy_error: 0.008
+# The share of a learned residual on top of the force search (a_l = search's
+# + residual_scale a_r; --policy residual:PATH with an actor trained on that
+# base, models/training/residual_search_tight.yaml); the search alone is
+# unaffected.
+mixer:
+  residual_scale: 0.3
 spiral:
   pitch: 0.001
   arc_step: 0.010
