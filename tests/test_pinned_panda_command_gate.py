@@ -157,3 +157,46 @@ def test_the_wall_clock_restamps_the_command(plant):
     wall = _gate(plant, clock="wall")
     utime = lcmt_panda_command.decode(wall.encoded(_context(wall))).utime
     assert abs(utime - time.time() * 1e6) < 1e6
+
+
+def test_by_default_the_gate_publishes_every_period_what_it_is_given(plant):
+    """Through LCM in this process (memq://, nothing on the network): a gate built without
+    ``dry_run`` sends, with safe inputs and a valid status, one command a period (1 ms): at
+    0, 1, 2 and 3 ms over 3.5 ms, each the given message (utime 7); with dry_run=True none."""
+    for kw, expected in (({}, 4), (dict(dry_run=True), 0)):
+        lcm = DrakeLcm("memq://gate_publishes")
+        received = []
+        lcm.Subscribe("PANDA_COMMAND", received.append)
+        g = PandaCommandGate(lcm, "PANDA_COMMAND", plant, **kw)
+        Simulator(g, _context(g)).AdvanceTo(0.0035)
+        lcm.HandleSubscriptions(0)
+        assert len(received) == expected, kw
+        assert [lcmt_panda_command.decode(data).utime for data in received] == [7] * expected
+
+
+def test_a_first_status_stamped_1_us_is_new(plant):
+    """No status for 15 ms (within the 20 ms timeout), then one stamped utime 1 (a driver
+    counting from its start), held. The update at 15 ms counts it as new: at 25.5 ms it is
+    10.5 ms old, safe; at 35.5 ms 20.5 ms old, timed out (1). (Had the 'none yet' marker
+    been utime 1, it would not count, and the gate would time out at 21 ms.)"""
+    g = _gate(plant)
+    ctx = _context(g, valid=0.0, utime=0.0)
+    simulator = Simulator(g, ctx)
+    simulator.AdvanceTo(0.0145)                                   # updates at 0 to 14 ms
+    g.GetInputPort("status_valid").FixValue(ctx, [1.0])
+    g.GetInputPort("status_utime").FixValue(ctx, [1.0])
+    simulator.AdvanceTo(0.0255)
+    assert g.GetOutputPort("fault").Eval(ctx)[0] == 0
+    simulator.AdvanceTo(0.0355)
+    assert g.GetOutputPort("fault").Eval(ctx)[0] == 1
+
+
+def test_the_torque_rate_limit_holds_at_its_last_bit(plant):
+    """"At most" 1 Nm + its 1e-6 Nm of rounding a period (as the torque limit is at most
+    tau_max + 1e-9): a step of exactly 1.0 + 1e-6 Nm is safe either way, the next float above
+    it is not."""
+    g = _gate(plant)
+    limit = 1.0 + 1e-6
+    memory = np.concatenate([[1000.0, 0.0, 0.0, 1.0], np.zeros(7)])
+    for d, code in ((limit, 0), (-limit, 0), (np.nextafter(limit, 2.0), 6)):
+        assert g.check(_context(g, tau=np.where(np.arange(7) == 3, d, 0.0)), memory) == code, d

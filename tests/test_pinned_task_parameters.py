@@ -304,3 +304,127 @@ def test_a_recording_may_start_at_any_time():
     d = Demonstration(t=d.t + 10.0, values=d.values)
     params = extract_task_parameters(d, "pick_and_place", ExtractionConfig(held_repeats="data"))
     np.testing.assert_array_equal(params.pick.position, [0.0, 0.0, 0.0])
+
+
+# -- the second round's survivors (docs/testing.md) ---------------------------------------------
+
+KEEP = ExtractionConfig(held_repeats="data")  # these hand-made tracks have no noise: repeats are data
+
+
+def _demo(t, x, yaw=None, lost=()):
+    """The object at x (m) along T's x with yaw (rad) about T's z at the times t (s); the
+    frames ``lost`` NaN (the tracker lost the object)."""
+    t = np.asarray(t, float)
+    obj = CHANNELS.index("obj_x")
+    yaw = np.zeros(len(t)) if yaw is None else np.asarray(yaw, float)
+    values = np.zeros((len(t), len(CHANNELS)))
+    values[:, obj] = x
+    values[:, obj + 3] = np.cos(yaw / 2)                     # (w, x, y, z) about z
+    values[:, obj + 6] = np.sin(yaw / 2)
+    values[list(lost), obj:obj + 7] = np.nan
+    return Demonstration(t=t, values=values)
+
+
+def test_first_seen_moving_is_judged_from_the_first_sample():
+    """30 Hz. Frame 0 sees the object 0.1 m along x; the tracker loses it (frames 1 to 17)
+    and sees it again at the origin from frame 18 (t = 0.60 s) to the end, still. Frame 0's
+    window holds one sample (not a rest); frame 18's holds frames 18 to 25: the first rest
+    begins at 0.60 s, 0.60 s after the first sample, beyond the 0.5 s rest_window: the pick
+    pose was not observed. (Measured from the second sample, frame 18 itself, it would be 0.)"""
+    t = np.arange(120) * DT
+    x = np.where(np.arange(120) == 0, 0.1, 0.0)
+    d = _demo(t, x, lost=range(1, 18))
+    with pytest.raises(TaskParameterError, match=r"^demonstration: the object is first seen moving "
+                       r"\(first at rest from t = 0\.60 s\); its pick pose was not observed$"):
+        extract_task_parameters(d, "pick_and_place", KEEP)
+
+
+def test_last_seen_moving_is_judged_from_the_last_sample():
+    """30 Hz, still at the origin to frame 60 (t = 2.00 s); lost for frames 61 to 77; frame
+    78 (t = 2.60 s, the last) sees it 0.1 m away, alone in its window (not a rest). The last
+    rest ends at 2.00 s, 0.60 s before the last sample, beyond rest_window: the end pose was
+    not observed. (From the second-last sample, frame 60 itself, it would be 0.)"""
+    t = np.arange(79) * DT
+    x = np.where(np.arange(79) == 78, 0.1, 0.0)
+    d = _demo(t, x, lost=range(61, 78))
+    with pytest.raises(TaskParameterError, match=r"^demonstration: the object is last seen moving \(at t = 2\.60 s, "
+                       r"last at rest until 2\.00 s\); its end pose was not observed$"):
+        extract_task_parameters(d, "pick_and_place", KEEP)
+
+
+def test_the_end_pose_is_observed_when_the_last_sample_is_within_the_window_of_the_rests_last():
+    """30 Hz, still at the origin throughout, but the tracker sees only frames 0 to 60,
+    66 (t = 2.20 s) and 78 (t = 2.60 s). Frame 66's window (1.95 to 2.45 s) holds frames 59,
+    60 and 66, all still: a rest; frame 78's holds itself only. The last rest ends at 2.20 s,
+    0.40 s before the last sample, within the 0.5 s rest_window: the place pose is the
+    origin. (Counted from the rest's second-last sample, 2.00 s, it would be 0.60 s: refused.)"""
+    t = np.arange(79) * DT
+    d = _demo(t, np.zeros(79), lost=[*range(61, 66), *range(67, 78)])
+    params = extract_task_parameters(d, "pick_and_place", KEEP)
+    np.testing.assert_array_equal(params.place.position, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(params.pick.position, [0.0, 0.0, 0.0])
+
+
+DT32 = 1 / 32   # exact in binary; 0.2 s is 6.4 frame intervals: no sample on the rate span's edge
+
+
+def test_the_rate_before_a_gap_is_taken_over_the_last_0_2_s():
+    """32 Hz. Still for 1 s, then spun at 20 rad/s (0.625 rad a frame) from sample 32
+    (t = 1 s); the tracker loses it after sample 38 (t = 1.1875 s) for 1.5 s, during which
+    it turns 30 rad. The 0.2 s before the gap (from 0.9875 s) hold samples 32 to 38: the rate
+    is 20 rad/s, the extrapolation exact, and the unwrapped yaw is the truth. Over one sample
+    more (31, still) the rate is 6/7 of it, 4.3 rad short after 1.5 s; over 1.2 s, 25 rad
+    short: either picks a wrong turn."""
+    t_before = np.arange(39) * DT32
+    t_after = 1.1875 + 1.5 + np.arange(8) * DT32
+    t = np.concatenate([t_before, t_after])
+    yaw = 20.0 * np.clip(t - 1.0, 0.0, None)
+    assert t[38] == 1.1875 and t[39] - t[38] == 1.5
+    np.testing.assert_allclose(_unwrap_with_gaps(t, _wrapped(yaw), DT32), yaw, atol=1e-9)
+
+
+def test_the_rate_before_a_gap_is_not_the_last_frames_alone():
+    """32 Hz, turning at 5 rad/s; the last sample before a 1 s gap reads 0.15 rad low (the
+    tracker losing the object). Over the 0.2 s before the gap (6 intervals, 0.1875 s) the
+    rate is 5 - 0.15 / 0.1875 = 4.2 rad/s: the extrapolation lands 0.95 rad short of the
+    truth, within pi: the right turn. Over the last interval alone it would be
+    5 - 0.15 x 32 = 0.2 rad/s, 4.95 rad short: a turn lost."""
+    t = np.concatenate([np.arange(33) * DT32, 1.0 + 1.0 + np.arange(8) * DT32])
+    yaw = 5.0 * t
+    yaw[32] -= 0.15
+    assert t[32] == 1.0 and t[33] - t[32] == 1.0
+    np.testing.assert_allclose(_unwrap_with_gaps(t, _wrapped(yaw), DT32), yaw, atol=1e-9)
+
+
+def test_the_yaw_at_arrival_stops_where_the_end_rest_begins():
+    """10 Hz. A nut at rest 0.1 m along x (frames 0 to 9), carried to the axis at the origin
+    in 20 mm steps (frames 10 to 13), on it from frame 14 (t = 1.4 s, the arrival: frame 13 is
+    20 mm off, beyond axis_radius 5 mm); its yaw 0 there, 1 deg at frame 15, then 1.5 deg to
+    the end. Each rest window holds +-2 frames: frame 16's (14 to 18) is all on the axis and
+    within 1.5 deg of its median (1.5 deg), frame 15's still holds frame 13: the end rest
+    begins at frame 16. The yaw at arrival is the median of the samples from the arrival up
+    to the end rest, frames 14 and 15: 0.5 deg; the end rest's median 1.5 deg: 1 deg,
+    1/360 turn. (Five samples from the arrival, into the end rest, would give 1.5 deg and 0
+    turns.)"""
+    n = 40
+    t = np.arange(n) * 0.1
+    x = np.zeros(n)
+    x[:10] = 0.1
+    x[10:14] = [0.08, 0.06, 0.04, 0.02]
+    yaw = np.zeros(n)
+    yaw[15] = math.radians(1.0)
+    yaw[16:] = math.radians(1.5)
+    params = extract_task_parameters(_demo(t, x, yaw), "screw", KEEP)
+    assert params.turns == pytest.approx(1 / 360, abs=1e-12)
+    np.testing.assert_allclose(params.pick.position, [0.1, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(params.axis_xy, [0.0, 0.0], atol=1e-15)
+    assert params.end.yaw == pytest.approx(math.radians(1.5), abs=1e-12)
+
+
+@pytest.mark.parametrize("n, kept", [(6, False), (7, True)])
+def test_a_rest_of_four_samples_is_too_few_whatever_its_duration(n, kept):
+    """Still, sampled at 6 Hz: each 0.5 s window holds +-1 sample, the two at the ends 2
+    samples (not a rest). 6 samples: samples 1 to 4 rest, 4 samples over 0.5 s: long
+    enough (0.3 s) but fewer than min_rest_samples 5, dropped; 7 samples: 5 over 0.667 s, kept."""
+    t = np.arange(n) / 6
+    assert resting_segments(_track(t, np.zeros(n))) == ([(1, n - 1)] if kept else [])
