@@ -4,6 +4,17 @@ hydroelastic contact + impedance controller + sub-stepper, 1 ms step, one core).
     python -m apps.bench_sim --json bench_sim.json
     python -m apps.bench_sim --profile          # where each tick's time goes
     python -m apps.bench_sim --top-contact hydroelastic --wall-contact hydroelastic
+    python -m apps.bench_sim --task all --floor --json floor.json   # each task's physics floor
+
+--task TASK (or all) times the task's standard seeded episode (its shipped
+scenario, the estimate errors of its documented figures, its default policy;
+--seed another seed) instead of the station cases; --floor adds its physics
+floor (diagrams.physics_floor): the same scene with the arm and fingers driven
+along the episode's recorded joint trajectory by Drake's own C++ systems
+(TrajectorySource into JointStiffnessController, plus the recorded actuation
+as feedforward), no Python system in the loop, timed in the same process
+over the same simulated time, and the ratio episode rtf / floor rtf (issue
+24's target: at least 0.75).
 
 Each case reports rtf (simulated per wall-clock second), rtf_cpu (per CPU
 second of this process: on a loaded machine the wall clock also counts the
@@ -25,7 +36,7 @@ import numpy as np
 
 from diagrams import step_profile
 from apps.common import ArgumentParser, checked, float_in, prepare_output, run_main, write_json
-from apps.common import BadInput, bad_numbers, bad_outputs
+from apps.common import BadInput, UsageError, bad_numbers, bad_outputs, seed
 
 
 def _scenario(config, p_HP, seconds, action, profile=None):
@@ -91,15 +102,25 @@ def _profiled_scenario(config, p_HP, seconds, action):
 def build_parser():
     p = ArgumentParser(prog="python -m apps.bench_sim", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seconds", type=float_in(0.13, 600.0, "s"), default=2.0,
-                   help="simulated seconds per scenario (s, 0.13 to 600: at least one learning step)")
-    p.add_argument("--preset", default="thesis")
+    from diagrams.tasks import ordered
+    p.add_argument("--seconds", type=float_in(0.13, 600.0, "s"), default=None,
+                   help="simulated seconds per scenario (s, 0.13 to 600: at least one learning "
+                        "step; default 2)")
+    p.add_argument("--preset", default=None, help="peg-in-hole geometry of the station cases "
+                   "(default thesis)")
     p.add_argument("--wall-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the hole's walls (default: point, see README)")
     p.add_argument("--top-contact", default=None, choices=["hydroelastic", "point"],
                    help="contact model of the block's top surface (default: the PegHoleScene default)")
     p.add_argument("--profile", action="store_true",
                    help="also report where each tick's time goes (ms per tick)")
+    p.add_argument("--task", choices=["all", *ordered()], default=None,
+                   help="time this task's standard episode (all: each task in turn) instead of "
+                        "the station cases")
+    p.add_argument("--floor", action="store_true",
+                   help="with --task: also time the task's physics floor and report the ratio")
+    p.add_argument("--seed", type=seed, default=None,
+                   help="with --task: the episode's seed (default: the task's standard seed)")
     p.add_argument("--json", metavar="PATH")
     return p
 
@@ -112,13 +133,81 @@ BAD_INPUTS = (
     *bad_numbers((), "--wall-contact", ("foo",)),
     *bad_numbers((), "--top-contact", ("foo",)),
     BadInput(("--profile", "yes"), "unrecognized", "--profile takes no value"),
+    *bad_numbers((), "--task", ("foo", "")),
+    *bad_numbers(("--task", "screw"), "--seed", ("-1", "x", "4294967296")),
+    BadInput(("--seed", "3"), "--seed", "--seed without --task"),
+    BadInput(("--floor",), "--floor", "--floor without --task"),
+    BadInput(("--task", "screw", "--profile"), "--profile", "--profile with --task"),
+    BadInput(("--task", "screw", "--seconds", "1"), "--seconds", "--seconds with --task"),
+    BadInput(("--task", "screw", "--preset", "thesis"), "--preset", "--preset with --task"),
+    BadInput(("--task", "screw", "--top-contact", "point"), "--top-contact",
+             "--top-contact with --task"),
+    BadInput(("--task", "screw", "--wall-contact", "point"), "--wall-contact",
+             "--wall-contact with --task"),
+    BadInput(("--task", "all", "--seed", "1"), "--seed", "--seed with --task all"),
     *bad_outputs((), "--json", ".json"),
+    *bad_outputs(("--task", "screw", "--floor"), "--json", ".json"),
 )
+
+
+def _check_task_options(args) -> None:
+    """The station cases' options do not apply to --task, nor --task's without it."""
+    if args.task is None:
+        for flag, value in (("--floor", args.floor), ("--seed", args.seed is not None)):
+            if value:
+                raise UsageError(f"{flag} needs --task")
+        return
+    for flag, value in (("--seconds", args.seconds), ("--preset", args.preset),
+                        ("--wall-contact", args.wall_contact),
+                        ("--top-contact", args.top_contact)):
+        if value is not None:
+            raise UsageError(f"{flag} sets the station cases, not --task (the task's scenario does)")
+    if args.profile:
+        raise UsageError("--profile with --task is not implemented yet (issue 24): "
+                         "profile the station cases without --task")
+    if args.task == "all" and args.seed is not None:
+        raise UsageError("--seed takes one task's seed, not --task all's (each its standard one)")
+
+
+def _print(out: dict, prefix: str = "") -> None:
+    for k, v in out.items():
+        if isinstance(v, dict):
+            _print(v, f"{prefix}{k}.")
+        else:
+            print(f"{prefix + k:36s} {v:.4g}" if isinstance(v, float) else f"{prefix + k:36s} {v}")
+
+
+def task_main(args) -> int:
+    """--task: each task's standard episode (and with --floor its physics
+    floor) timed in this process, one task after the other."""
+    from importlib.metadata import version
+
+    from diagrams.physics_floor import BenchmarkTask
+    from diagrams.tasks import ordered
+    tasks = ordered() if args.task == "all" else [args.task]
+    out = dict(drake_version=version("drake"), floor=args.floor, tasks={})
+    try:
+        for task in tasks:
+            out["tasks"][task] = BenchmarkTask(task, seed=args.seed, floor=args.floor)
+    except KeyboardInterrupt:   # write the tasks that finished, then exit 130
+        if args.json:
+            write_json(args.json, dict(out, interrupted=True))
+        raise
+    out["interrupted"] = False
+    _print(out)
+    if args.json:
+        write_json(args.json, out)
+    return 0
 
 
 def main_impl(argv=None):
     args = build_parser().parse_args(argv)
+    _check_task_options(args)
     prepare_output(args.json, "--json", suffixes=(".json",))
+    if args.task is not None:
+        return task_main(args)
+    args.seconds = 2.0 if args.seconds is None else args.seconds
+    args.preset = "thesis" if args.preset is None else args.preset
     from diagrams.scenario import Scenario
     from diagrams.station import MakeStation
     from models.scenes.peg_hole import MeasureEffectiveRadialClearance, peg_hole_preset
