@@ -161,7 +161,8 @@ def _check_task_options(args) -> None:
                         ("--wall-contact", args.wall_contact),
                         ("--top-contact", args.top_contact)):
         if value is not None:
-            raise UsageError(f"{flag} sets the station cases, not --task (the task's scenario does)")
+            raise UsageError(f"{flag} sets the station cases, not --task "
+                             "(the task's scenario does)")
     if args.profile:
         raise UsageError("--profile with --task is not implemented yet (issue 24): "
                          "profile the station cases without --task")

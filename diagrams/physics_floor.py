@@ -81,9 +81,10 @@ class PhysicsFloorConfig:
     posture joints 1 and 3 turn nearly the same axis, and their opposed motion
     has far less inertia than either alone; gains on M_ii made that motion
     unstable at 1 ms), kp_i = m_i w^2 and kd_i = 2 zeta m_i w
-    (w = ``arm_natural_frequency`` rad/s, zeta = ``arm_damping_ratio``); the fingers (where prismatic) take the scenario's
-    FingerGrasp stiffness and damping (N/m, N s/m), what the finger controller
-    of the episode uses. ``feedforward``: add the recorded actuation less the
+    (w = ``arm_natural_frequency`` rad/s, zeta = ``arm_damping_ratio``; stable
+    at 60 and 120 rad/s on the record, measured). The fingers (where
+    prismatic) take the scenario's FingerGrasp stiffness and damping (N/m,
+    N s/m), what the episode's finger controller uses. ``feedforward``: add the recorded actuation less the
     controller's own output on the record (see the module docstring)."""
     arm_natural_frequency: float = 60.0
     arm_damping_ratio: float = 1.0
@@ -361,8 +362,10 @@ def BenchmarkTask(task: str, config=None, seed: int | None = None, floor: bool =
     result, wall, cpu = _timed(lambda: run_episode(episode, seed=seed))
     same = {k: result[k] for k in ("success", "steps", "sim_s")} == \
         {k: record.result[k] for k in ("success", "steps", "sim_s")}
-    out = dict(task=task, seed=seed, success=bool(result["success"]), steps=result["steps"],
-               record_repeats=bool(same),
+    from diagrams.tasks import TASKS
+    errors = {name: float(getattr(config, name)) for name in TASKS[task].error_fields}
+    out = dict(task=task, seed=seed, **errors, success=bool(result["success"]),
+               steps=result["steps"], record_repeats=bool(same),
                episode=_rates(float(result["sim_s"]), wall, cpu))
     if floor:
         physics = MakePhysicsFloor(config, record, floor=floor_config)
