@@ -328,13 +328,17 @@ def _rates(sim_s, wall_s, cpu_s) -> dict:
 def SimulateFloor(floor: PhysicsFloor, simulator: Simulator, record: EpisodeRecord,
                   until: float | None = None) -> dict:
     """Reset the floor and simulate it to ``until`` (s; default the episode's
-    end), timed: sim_s, wall_s, cpu_s, rtf, rtf_cpu; and how far it ended
+    end), timed (the reset too: the episode's timing holds its reset):
+    sim_s, wall_s, cpu_s, rtf, rtf_cpu; and how far it ended
     from the episode, for a full run: the largest joint error at the end
     (rad or m) and the object's distance from where the episode left it (m)."""
     end = record.sim_s if until is None else float(until)
-    ResetFloor(floor, simulator, record)
     context = simulator.get_mutable_context()
-    _, wall, cpu = _timed(lambda: simulator.AdvanceTo(end))
+
+    def run():          # timed with its reset, as the episode runner's record is
+        ResetFloor(floor, simulator, record)
+        simulator.AdvanceTo(end)
+    _, wall, cpu = _timed(run)
     out = _rates(end - float(record.t[0]), wall, cpu)
     if until is None:
         pc = floor.plant.GetMyContextFromRoot(context)
