@@ -1,4 +1,4 @@
-"""The screw policy's helpers, by hand (docs/testing.md, "Mutation testing"; a first part:
+"""The screw policy's helpers and refusals, by hand (docs/testing.md, "Mutation testing"; a first part:
 the rest of its survivors are listed there, not yet pinned): the tilt correction, the
 wrist count's turns in the counts output, the turn left to a target or to the seat, the
 chunk within joint 7's headroom (share 0.82 of the yaw), the nut's estimated yaw, when a
@@ -6,10 +6,14 @@ slip means the seat without a seat height, and when the seat zone applies.
 Defaults: 30 mm across flats, 2.5 mm pitch, joint 7 within +-(2.8973 - 0.1) rad."""
 
 import math
+import re
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from systems.screw import screw_policy as sp
 from systems.screw.screw_policy import INIT, OPEN, TURN, ScrewPolicy, tilt_correction
@@ -107,3 +111,83 @@ def test_the_seat_zone_applies_only_toward_a_given_seat_without_a_target():
     # toward the seat 2 turns away: up to the zone's edge, 4 pi - 0.35 rad
     step = ScrewPolicy(seat_top_z=0.021)._seat_zone_step(s, NUT, 0.0)
     assert step == pytest.approx(4 * math.pi - 0.35, abs=1e-12)
+
+
+# -- the refusals, each with its whole message ------------------------------------
+POSITIVE = ["across_flats", "pitch", "grasp_depth", "approach_height", "grasp_force",
+            "open_force", "turn_chunk", "position_tolerance", "yaw_tolerance", "slip_width",
+            "stall_time", "stall_angle", "close_timeout", "retreat_timeout", "period"]
+
+
+@pytest.mark.parametrize("name", POSITIVE)
+@pytest.mark.parametrize("value", [0.0, -0.5])
+def test_each_setting_that_must_be_positive_is_refused_by_name(name, value):
+    kw = {name: value}
+    if name == "slip_width":                 # keep the straddle width's own check satisfied
+        kw["straddle_width"] = 0.028
+    with pytest.raises(ValueError, match="^" + re.escape(f"ScrewPolicy: {name} = {value}: "
+                                                         "must be positive") + "$"):
+        ScrewPolicy(**kw)
+
+
+def _refused(message, **kw):
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        ScrewPolicy(**kw)
+
+
+def test_the_other_refusals_and_their_boundaries():
+    _refused("ScrewPolicy: aim_margin = -0.1: must be >= 0 or None", aim_margin=-0.1)
+    ScrewPolicy(aim_margin=0.0)
+    ScrewPolicy(aim_margin=None)
+    _refused("ScrewPolicy: seat_zone = -0.1, seat_step = 0.17453292519943295: "
+             "must be >= 0 and > 0 (rad)", seat_zone=-0.1)
+    _refused("ScrewPolicy: seat_zone = 0.35, seat_step = 0.0: must be >= 0 and > 0 (rad)",
+             seat_step=0.0)
+    ScrewPolicy(seat_zone=0.0)
+    _refused("ScrewPolicy: q7_share = 1.5: must be in [0.5, 1]", q7_share=1.5)
+    _refused("ScrewPolicy: q7_share = 0.4: must be in [0.5, 1]", q7_share=0.4)
+    ScrewPolicy(q7_share=0.5)
+    ScrewPolicy(q7_share=1.0, turn_chunk=4.0)                  # 5.05 rad < 5.59
+    _refused("ScrewPolicy: release_time = -0.1: must be >= 0", release_time=-0.1)
+    ScrewPolicy(release_time=0.0)
+    # the straddle width lies between the closed-past width (30 - 7 = 23 mm, excluded)
+    # and the flats less the slip width (28 mm, included)
+    message = ("ScrewPolicy: straddle_width = {}: must lie between the closed-past width "
+               "and the flats less slip_width")
+    _refused(message.format(0.022), straddle_width=0.022)
+    _refused(message.format(0.023), straddle_width=0.023)                # 23 mm itself
+    _refused(message.format(0.0285), straddle_width=0.0285)
+    _refused(message.format(0.031), straddle_width=0.031)
+    ScrewPolicy(straddle_width=0.0231)
+    ScrewPolicy(straddle_width=0.028)
+    # the open width clears the corners, 30 mm / cos 30 deg = 34.64 mm, by 4 mm
+    _refused("ScrewPolicy: open_width = 0.0386: must clear the nut's corners (0.0346 m) by 4 mm",
+             open_width=0.0386)
+    ScrewPolicy(open_width=0.0387)
+    # joint 7's range less its margins (-1.4 .. 1.4 rad: 2.8) must hold 0.82 of a chunk
+    # and a sixth: 2.4 + 1.047 = 3.447 rad, 2.827 > 2.8
+    _refused("ScrewPolicy: turn_chunk + 60 degrees must fit joint 7's range less its margins",
+             q7_limits=(-1.5, 1.5), turn_chunk=2.4)
+    ScrewPolicy(q7_limits=(-1.5, 1.5), turn_chunk=2.3)          # 2.76 < 2.8
+    _refused("ScrewPolicy: target_turns = 0.0: must be positive", target_turns=0.0)
+
+
+def test_the_period_is_one_millisecond_by_default():
+    attribute = ScrewPolicy().GetUniquePeriodicDiscreteUpdateAttribute()
+    assert attribute.period_sec() == 0.001 and attribute.offset_sec() == 0.0
+
+
+def test_the_tool_pose_input_takes_a_rigid_transform_in_a_diagram():
+    builder = DiagramBuilder()
+    policy = builder.AddSystem(ScrewPolicy())
+    builder.Connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(_X_WC(0.3))))
+                    .get_output_port(), policy.GetInputPort("X_WC"))
+    for name, value in (("nut_estimate", NUT), ("finger_width", [0.042]), ("q7", [0.0])):
+        builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(),
+                        policy.GetInputPort(name))
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pctx = policy.GetMyMutableContextFromRoot(ctx)
+    pctx.SetDiscreteState(_state(PHASE=TURN, TURNED=2 * math.pi, TURN_START=0.3 + math.pi))
+    np.testing.assert_allclose(policy.GetOutputPort("counts").Eval(pctx), [1.5, 0, 0],
+                               atol=1e-12)
