@@ -1,4 +1,4 @@
-# Training run of a residual on top of the force-guided search in the hard
+# Variant A: a residual on top of the force-guided search in the hard
 # condition (models/scenarios/peg_in_hole_tight.yaml; docs/hard_residual.md,
 # issue 22 part 2): env.base force_search (the residual a_r is added to the
 # search's a_l, task.mixer.residual_scale 0.3 times it), the search's 18-D
@@ -6,12 +6,14 @@
 # 3-D residual (dx, dy, dz), episodes starting just above the estimated hole
 # (training.config.above_hole_start), horizon 30, ending a success 15 mm down,
 # 2 environment processes. The residual starts at exactly zero: the search.
-# Reproduce with
+# The run was started with td3.total_steps 36000 and stopped after its
+# 18 000-step checkpoint (runs/RS_tight/checkpoints/policy_018000.pt is the
+# actor evaluated): this file asks for the 18 000 steps evaluated. Reproduce with
 #     python -m apps.train_residual --out runs/RS_tight --config models/training/residual_search_tight.yaml
 # Written by yaml_dump_typed (/tmp scratch script: training.config.dump_train_config).
 seed: 0
 td3:
-  total_steps: 36000
+  total_steps: 18000
   n_envs: 2
   batch_size: 128
   hidden: [64, 64]
