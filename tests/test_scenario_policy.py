@@ -101,7 +101,7 @@ def test_a_scenario_naming_an_unknown_policy_is_refused(demo_csv, tmp_path, caps
 def test_scenarios_that_cannot_perform_are_refused_before_any_work(demo_csv, tmp_path, capsys):
     # The search acts through the region mixer.
     constant = _short(tmp_path, "peg_in_hole_tight.yaml",
-                      replace=[("\nhorizon: 2\n", "\nhorizon: 2\nmixer:\n  mode: constant\n")])
+                      replace=[("\nmixer:\n", "\nmixer:\n  mode: constant\n")])
     assert reproduce.main([demo_csv, "--scenario", str(constant), "--no-meshcat"]) == 2
     assert "region mixer" in _one_error_line(capsys)
     assert run_task.main(["peg_in_hole", "--scenario", str(constant)]) == 2
