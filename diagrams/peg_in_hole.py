@@ -252,8 +252,9 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
             [0.0, config.squeeze_force]))
         builder.Connect(squeeze.get_output_port(), station.GetInputPort("gripper_command"))
     residual = search = None
-    if residual_input and residual_actor is not None:
-        raise ValueError("one of residual_actor and residual_input")
+    if residual_input and (residual_actor is not None or not force_search):
+        raise ValueError("residual_input takes a residual over the force search (force_search, "
+                         "no residual_actor)")
     if residual_actor is not None and residual_actor.base != ("force_search" if force_search
                                                               else "nominal"):
         raise ValueError(f"the residual actor was trained on the {residual_actor.base} base; "
@@ -282,7 +283,7 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
         builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
         builder.Connect(residual.GetOutputPort("a_l"), a_l)
         builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
-    elif a_l is not None and (residual_input or not force_search):
+    elif a_l is not None:                       # the search's alone leaves None
         builder.ExportInput(a_l, "a_l")
     for name in ("observations", "reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)

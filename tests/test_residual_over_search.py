@@ -109,6 +109,8 @@ def test_an_actor_is_refused_by_a_diagram_of_another_base_or_scale():
         MakePegInHole(config, residual_actor=_actor("nominal"), force_search=True)
     with pytest.raises(ValueError, match="trained on the force_search base"):
         MakePegInHole(config, residual_actor=_actor("force_search"))
+    with pytest.raises(ValueError, match="residual_input takes a residual over the force"):
+        MakePegInHole(config, residual_input=True)
     with pytest.raises(ValueError, match="trained at mixer.residual_scale 0.3"):
         MakePegInHole(config, residual_actor=_actor("force_search", residual_scale=0.3),
                       force_search=True)
