@@ -177,3 +177,169 @@ def test_a_checkpoint_of_other_networks_or_another_buffer_is_refused(saved, tmp_
     bad = dict(replay, pos=np.array([12]))
     with pytest.raises(CheckpointError, match="pos/full are not a scalar integer and a flag"):
         checkpoint.restore(_model(), folder, (state, tensors, bad))
+
+
+def test_the_npz_key_range_is_a_32_bit_word(saved, tmp_path):
+    # MT19937's key is 624 words of 32 bits: 2**32 does not fit one (numpy would overflow
+    # only later, inside restore)
+    folder = _copy(saved, tmp_path)
+    _edit_state(folder, **{"rng.numpy.key": [2**32] + [0] * 623})
+    with pytest.raises(CheckpointError, match=r"state.json: rng.numpy is not a state of numpy's MT19937$"):
+        checkpoint.load(folder)
+
+
+def test_a_foreign_action_space_state_names_numpys_error(saved, tmp_path):
+    folder = _copy(saved, tmp_path)
+    _edit_state(folder, **{"rng.action_space": {"bit_generator": "PCG64"}})   # no "state": a KeyError
+    with pytest.raises(CheckpointError, match=r"rng.action_space is not a PCG64 state \(KeyError\)$"):
+        checkpoint.load(folder)
+
+
+def test_a_checkpoint_goes_into_a_folder_not_made_yet(saved, tmp_path):
+    folder = tmp_path / "run" / "checkpoints"            # neither exists
+    checkpoint.save(saved[1], folder)
+    assert checkpoint.exists(folder)
+    with np.load(folder / "replay_buffer.npz", allow_pickle=False) as z:
+        # the NPZ says what it is on its own: the format's name and version 2 (the docs)
+        assert str(z["format"]) == "d2a-td3-checkpoint" and int(z["version"]) == 2
+
+
+def test_the_refusals_say_the_whole_reason(saved, tmp_path):
+    folder = _copy(saved, tmp_path)
+    _edit_state(folder, version=1)
+    with pytest.raises(CheckpointError, match=r"version 1, this code reads 2 \(written before the generators "
+                       r"were saved: it cannot be resumed exactly; retrain it\)$"):
+        checkpoint.load(folder)
+    (folder / "state.json").write_text("{not json")
+    with pytest.raises(CheckpointError, match=r"state.json: not a checkpoint state \(not JSON: JSONDecodeError\)$"):
+        checkpoint.load(folder)
+    (folder / "state.json").unlink()                         # no state, a former format's file
+    (folder / "replay_buffer.pkl").write_bytes(b"\x80")
+    with pytest.raises(CheckpointError) as e:
+        checkpoint.load(folder)
+    assert str(e.value) == (f"{folder / 'replay_buffer.pkl'}: a checkpoint of the former format "
+                            "(stable-baselines3 zip/pickle, which can run code), never loaded; "
+                            "retrain, or resume only run folders written by this version")
+
+
+_RAN = []
+
+
+class _Payload:
+    """An object whose unpickling runs code (appends to _RAN)."""
+
+    def __reduce__(self):
+        return (_RAN.append, ("ran",))
+
+
+def test_the_tensor_files_are_read_as_data_only(saved, tmp_path):
+    folder = _copy(saved, tmp_path)
+    good = (folder / "policy.pt").read_bytes()
+    (folder / "policy.pt").unlink()
+    with pytest.raises(CheckpointError, match=r"policy.pt: missing$"):
+        checkpoint.read_tensors(folder)
+    torch.save({"x": _Payload()}, folder / "policy.pt")
+    with pytest.raises(CheckpointError, match=r"policy.pt: not a data-only torch file \(UnpicklingError\); "
+                       r"never unpickled$"):
+        checkpoint.read_tensors(folder)
+    assert _RAN == []                                      # the payload's code never ran
+    torch.save({}, folder / "policy.pt")
+    with pytest.raises(CheckpointError, match=r"policy.pt: not a state dict$"):
+        checkpoint.read_tensors(folder)
+    (folder / "policy.pt").write_bytes(good)
+    torch.save({"actor": {}}, folder / "optimizers.pt")
+    with pytest.raises(CheckpointError, match=r"optimizers.pt: expected the actor's and the critic's "
+                       r"optimizer states$"):
+        checkpoint.read_tensors(folder)
+
+
+def _npz(path, **arrays):
+    np.savez(path, **arrays)                 # numpy's own writer: object arrays are pickled
+
+
+def test_the_buffer_file_is_read_as_data_only(saved, tmp_path):
+    folder = _copy(saved, tmp_path)
+    path = folder / "replay_buffer.npz"
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    path.unlink()
+    with pytest.raises(CheckpointError, match=r"replay_buffer.npz: missing$"):
+        checkpoint.read_replay(folder)
+    _npz(path, **{k: v for k, v in arrays.items() if k != "format"})
+    with pytest.raises(CheckpointError, match=r"replay_buffer.npz: not a d2a-td3-checkpoint replay buffer$"):
+        checkpoint.read_replay(folder)
+    _npz(path, **{k: v for k, v in arrays.items() if k != "dones"})
+    with pytest.raises(CheckpointError, match=r"replay_buffer.npz: array 'dones' missing$"):
+        checkpoint.read_replay(folder)
+    payload = np.empty(1, dtype=object)
+    payload[0] = _Payload()
+    _npz(path, **dict(arrays, rewards=payload))
+    with pytest.raises(CheckpointError, match=r"replay_buffer.npz: not a replay buffer NPZ \(ValueError\); "
+                       r"never unpickled$"):
+        checkpoint.read_replay(folder)
+    assert _RAN == []
+
+
+def _one_line(e, n=200):
+    """torch's own error text on one line, its first ``n`` characters."""
+    return " ".join(str(e).split())[:n]
+
+
+def test_networks_or_optimizers_that_do_not_fit_are_named_with_torchs_reason(saved):
+    folder, model, _ = saved
+    state, (policy, opt), replay = checkpoint.load(folder)
+    short = dict(policy)
+    del short["actor.mu.0.bias"]                            # one parameter missing: strict refuses it
+    with pytest.raises(RuntimeError) as torch_error:
+        _model().policy.load_state_dict(short)
+    assert len(" ".join(str(torch_error.value).split())) < 200
+    with pytest.raises(CheckpointError) as e:
+        checkpoint.restore(_model(), folder, (state, (short, opt), replay))
+    assert str(e.value) == (f"{folder / 'policy.pt'}: does not fit this run's networks "
+                            f"({_one_line(torch_error.value)})")
+    # a longer reason (every layer's size) is cut to 200 characters
+    wide = {k: torch.zeros(tuple(s + 1 for s in v.shape)) for k, v in policy.items()}
+    with pytest.raises(RuntimeError) as torch_error:
+        _model().policy.load_state_dict(wide)
+    assert len(" ".join(str(torch_error.value).split())) > 201
+    with pytest.raises(CheckpointError) as e:
+        checkpoint.restore(_model(), folder, (state, (wide, opt), replay))
+    assert str(e.value) == (f"{folder / 'policy.pt'}: does not fit this run's networks "
+                            f"({_one_line(torch_error.value)})")
+    swapped = {"actor": opt["critic"], "critic": opt["actor"]}   # the critic's moments for the actor
+    fresh = _model()
+    with pytest.raises(ValueError) as torch_error:
+        fresh.actor.optimizer.load_state_dict(swapped["actor"])
+    with pytest.raises(CheckpointError) as e:
+        checkpoint.restore(_model(), folder, (state, (policy, swapped), replay))
+    assert str(e.value) == (f"{folder / 'optimizers.pt'}: does not fit this run's optimizers "
+                            f"({_one_line(torch_error.value)})")
+
+
+def _buffer(model, n, pos, full):
+    """A replay record of ``n`` rows (the fresh buffer's zeros) with ``pos`` and ``full``."""
+    rb = model.replay_buffer
+    return dict({k: getattr(rb, k)[:n].copy() for k in
+                 ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")},
+                pos=np.array(pos), full=np.array(full))
+
+
+def test_the_buffers_position_is_checked_at_both_ends(saved):
+    # SB3's ReplayBuffer of size 50: pos runs 0..49, wrapping to 0 as it becomes full;
+    # with full False, pos rows are filled; with full True, all 50
+    folder, _, _ = saved
+    state, tensors, _ = checkpoint.load(folder)
+    for n, pos, full in ((0, 0, False), (49, 49, False), (50, 0, True), (50, 49, True)):
+        fresh = _model()
+        checkpoint.restore(fresh, folder, (state, tensors, _buffer(fresh, n, pos, full)))
+        assert (fresh.replay_buffer.pos, fresh.replay_buffer.full) == (pos, full)
+    for n, pos, full in ((50, 51, False), (50, 50, True)):
+        fresh = _model()
+        with pytest.raises(CheckpointError, match=rf"replay_buffer.npz: pos = {pos} outside this run's "
+                           r"buffer of 50$"):
+            checkpoint.restore(fresh, folder, (state, tensors, _buffer(fresh, n, pos, full)))
+    for pos, full in ((np.array(12.0), np.array(False)), (np.array(12), np.array(1))):
+        fresh = _model()
+        bad = dict(_buffer(fresh, 12, 12, False), pos=pos, full=full)
+        with pytest.raises(CheckpointError, match="pos/full are not a scalar integer and a flag"):
+            checkpoint.restore(fresh, folder, (state, tensors, bad))
