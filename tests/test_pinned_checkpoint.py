@@ -314,6 +314,12 @@ def test_networks_or_optimizers_that_do_not_fit_are_named_with_torchs_reason(sav
         checkpoint.restore(_model(), folder, (state, (policy, swapped), replay))
     assert str(e.value) == (f"{folder / 'optimizers.pt'}: does not fit this run's optimizers "
                             f"({_one_line(torch_error.value)})")
+    # a state that is a list, not a mapping (torch raises AttributeError on it)
+    listed = {"actor": dict(opt["actor"], state=[]), "critic": opt["critic"]}
+    with pytest.raises(AttributeError):
+        _model().actor.optimizer.load_state_dict(listed["actor"])
+    with pytest.raises(CheckpointError, match="does not fit this run's optimizers"):
+        checkpoint.restore(_model(), folder, (state, (policy, listed), replay))
 
 
 def _buffer(model, n, pos, full):

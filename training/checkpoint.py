@@ -243,7 +243,7 @@ def restore(model, folder, loaded) -> None:
     try:
         model.actor.optimizer.load_state_dict(opt["actor"])
         model.critic.optimizer.load_state_dict(opt["critic"])
-    except (RuntimeError, KeyError, TypeError, ValueError) as e:
+    except (RuntimeError, KeyError, TypeError, ValueError, AttributeError) as e:
         raise CheckpointError(f"{folder / OPTIMIZERS}: does not fit this run's optimizers "
                               f"({' '.join(str(e).split())[:200]})") from None
     rb = model.replay_buffer
