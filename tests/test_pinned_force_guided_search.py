@@ -362,3 +362,13 @@ def test_the_probes_port_and_the_1_ms_update():
     c.SetDiscreteState(x)
     assert s.GetOutputPort("probes").Eval(c)[0] == 3
     assert s.GetOutputPort("phase").Eval(c)[0] == MOVED
+
+
+def test_a_reading_straight_at_a_diagonal_candidate_costs_nothing_there():
+    # Flat, pressed at the estimate: the candidate 19 grid steps along (1, -1) reads
+    # its own direction c / |c| (the crescent is symmetric about it), an angle of 0:
+    # cost 0, although the dot product of the two unit vectors rounds above 1.
+    s = ForceGuidedSearch(GEOMETRY)
+    c = np.array([19, -19]) * 0.0003
+    u = c / np.linalg.norm(c)
+    assert s.press_cost(np.r_[0.0, 0.0, u, 0.0, 0.0])[_index(s, c)] == pytest.approx(0.0, abs=1e-12)
