@@ -49,28 +49,6 @@ from diagrams.station import AddStationPlant, AddStationVisualizers, MakeControl
 from models.panda import AddPanda
 
 
-@dataclass(frozen=True)
-class StandardEpisode:
-    """The seeded episode of a task that the benchmark times: its seed and
-    the estimate errors its reset draws (m: disk radius; rad: bound), set in
-    the task's ``TaskSpec.error_fields``."""
-    seed: int
-    pose_error: float
-    yaw_error: float
-
-
-#: Each task's standard episode, with the task's default policy: the
-#: conditions of its documented figures (docs/tasks.md: pick-and-place at
-#: 5 mm / 5 degrees from seed 0; docs/screw.md: screw at 2 mm / 10 degrees from
-#: seed 0; docs/throughput.md: peg-in-hole's standard seeds from 100000 at an
-#: 8 mm hole error, the nominal policy, the episode runner's default).
-STANDARD_EPISODES = {
-    "pick_and_place": StandardEpisode(seed=0, pose_error=0.005, yaw_error=0.0873),
-    "peg_in_hole": StandardEpisode(seed=100000, pose_error=0.008, yaw_error=0.0),
-    "screw": StandardEpisode(seed=0, pose_error=0.002, yaw_error=0.174533),
-}
-
-
 @dataclass
 class PhysicsFloorConfig:
     """How the floor drives the robot along the record.
@@ -129,11 +107,12 @@ class EpisodeRecord:
 
 
 def StandardConfig(task: str, config=None):
-    """The task's config (default: its shipped scenario) with the standard
-    episode's estimate errors in its ``TaskSpec.error_fields``."""
+    """The task's config (default: its shipped scenario) with its standard
+    episode's estimate errors (``TaskSpec.standard_episode``) in its
+    ``TaskSpec.error_fields``."""
     from diagrams.tasks import TASKS, load_task_config
     config = load_task_config(task) if config is None else config
-    std = STANDARD_EPISODES[task]
+    std = TASKS[task].standard_episode
     xy, yaw = TASKS[task].error_fields
     return dataclasses.replace(config, **{xy: std.pose_error, yaw: std.yaw_error}).validate()
 
@@ -255,7 +234,7 @@ def MakePhysicsFloor(config, record: EpisodeRecord, meshcat=None,
     JointStiffnessController (and the feedforward's TrajectorySource through
     an Adder). Every system in it is one of Drake's C++ systems."""
     floor = (floor or PhysicsFloorConfig()).validate()
-    scenario = dataclasses.replace(config.scenario)
+    scenario = config.scenario
     builder = DiagramBuilder()
     plant, scene_graph, panda, scene = AddStationPlant(builder, scenario)
     if scene.connect is not None:
@@ -360,13 +339,13 @@ def BenchmarkTask(task: str, config=None, seed: int | None = None, floor: bool =
     and their ratio (episode rtf / floor rtf, and the same of rtf_cpu)."""
     from diagrams.episode import TaskEpisode, run_episode
     config = StandardConfig(task, config)
-    seed = STANDARD_EPISODES[task].seed if seed is None else int(seed)
+    from diagrams.tasks import TASKS
+    seed = TASKS[task].standard_episode.seed if seed is None else int(seed)
     episode = TaskEpisode(task, config)
     record = RecordEpisode(episode, seed)
     result, wall, cpu = _timed(lambda: run_episode(episode, seed=seed))
     same = {k: result[k] for k in ("success", "steps", "sim_s")} == \
         {k: record.result[k] for k in ("success", "steps", "sim_s")}
-    from diagrams.tasks import TASKS
     errors = {name: float(getattr(config, name)) for name in TASKS[task].error_fields}
     out = dict(task=task, seed=seed, **errors, success=bool(result["success"]),
                steps=result["steps"], record_repeats=bool(same),

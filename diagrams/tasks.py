@@ -52,6 +52,17 @@ def no_options(config) -> dict:
     return {}
 
 
+@dataclass(frozen=True)
+class StandardEpisode:
+    """The seeded episode of a task that the benchmarks time (apps.bench_sim
+    --task, diagrams.physics_floor): its seed and the estimate errors its
+    reset draws (m: disk radius; rad: bound), set in the task's
+    ``TaskSpec.error_fields``; with the task's default policy."""
+    seed: int
+    pose_error: float
+    yaw_error: float
+
+
 @dataclass(frozen=True, kw_only=True)
 class TaskSpec:
     """Everything that the episode runner, the gym environment, the runtime
@@ -108,6 +119,8 @@ class TaskSpec:
     renamed: tuple = ()
     #: The classifier label whose task parameters a demonstration gives it.
     parameters: str = None
+    #: The episode the benchmarks time: the conditions of the task's documented figures.
+    standard_episode: StandardEpisode = None
     #: Where the task comes in listings and demonstrations (lowest first); it
     #: also places each task's seed block in apps.bench_reproduce.
     order: int = 100
@@ -138,7 +151,9 @@ TASKS = {
         from_demonstration=pick_and_place.FromDemonstration,
         estimate_type=pick_and_place.PickAndPlaceEstimate, reset_options=("layout",),
         renamed_reset=(("estimates", "estimate (a PickAndPlaceEstimate)"),),
-        scenario_file=SCENARIOS / "pick_and_place.yaml", info=_PICK_INFO, order=0),
+        scenario_file=SCENARIOS / "pick_and_place.yaml", info=_PICK_INFO,
+        # docs/tasks.md: 5 mm / 5 degrees from seed 0
+        standard_episode=StandardEpisode(seed=0, pose_error=0.005, yaw_error=0.0873), order=0),
     "peg_in_hole": TaskSpec(
         name="peg_in_hole", config_type=peg_in_hole.PegInHoleConfig, tag="PegInHole",
         make=peg_in_hole.MakePegInHole, reset=peg_in_hole.ResetPegInHole,
@@ -150,6 +165,8 @@ TASKS = {
         observation_port="observations",
         perform_options=peg_in_hole.PerformOptions, policies=peg_in_hole.POLICIES,
         default_policy=peg_in_hole.ZeroResidual,
+        # docs/throughput.md: the standard seeds from 100000 at an 8 mm hole error
+        standard_episode=StandardEpisode(seed=100000, pose_error=0.008, yaw_error=0.0),
         order=1),
     "screw": TaskSpec(
         name="screw", config_type=screw.ScrewConfig, tag="Screw", make=screw.MakeScrew,
@@ -158,7 +175,9 @@ TASKS = {
         renamed_reset=(("bolt_xy_error", "estimate=ScrewEstimate([x, y, nan], nan), the "
                                          "bolt's estimated axis (m, W)"),),
         scenario_file=SCENARIOS / "screw.yaml", info=_SCREW_INFO,
-        renamed=(("grasp_force", "squeeze_force"),), order=2),
+        renamed=(("grasp_force", "squeeze_force"),),
+        # docs/screw.md: 2 mm / 10 degrees from seed 0
+        standard_episode=StandardEpisode(seed=0, pose_error=0.002, yaw_error=0.174533), order=2),
 }
 
 

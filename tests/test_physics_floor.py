@@ -13,7 +13,7 @@ import pytest
 from pydrake.systems.framework import Diagram
 
 from diagrams.episode import TaskEpisode, run_episode
-from diagrams.physics_floor import (STANDARD_EPISODES, EpisodeRecord, FloorSimulator,
+from diagrams.physics_floor import (EpisodeRecord, FloorSimulator,
                                     MakePhysicsFloor, PhysicsFloorConfig, RecordEpisode,
                                     SimulateFloor, StandardConfig)
 from diagrams.tasks import TASKS
@@ -107,7 +107,7 @@ def recorded():
     """The standard pick-and-place episode, 5 learning steps: (episode, config, record)."""
     config = dataclasses.replace(StandardConfig(TASK), horizon=HORIZON)
     episode = TaskEpisode(TASK, config)
-    return episode, config, RecordEpisode(episode, STANDARD_EPISODES[TASK].seed)
+    return episode, config, RecordEpisode(episode, TASKS[TASK].standard_episode.seed)
 
 
 def test_the_record_covers_every_tick_and_a_squeeze(recorded):
@@ -160,3 +160,13 @@ def test_record_and_replay_repeat_exactly(recorded):
         pc = floor.plant.GetMyContextFromRoot(simulator.get_context())
         ends.append(np.array(floor.plant.GetPositionsAndVelocities(pc)))
     assert np.array_equal(ends[0], ends[1])
+
+
+def test_every_task_declares_its_standard_episode_in_the_registry():
+    from diagrams.physics_floor import StandardConfig
+    for name, spec in TASKS.items():
+        std = spec.standard_episode
+        assert std is not None, name
+        config = StandardConfig(name)
+        xy, yaw = spec.error_fields
+        assert (getattr(config, xy), getattr(config, yaw)) == (std.pose_error, std.yaw_error)
