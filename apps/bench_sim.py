@@ -36,7 +36,7 @@ import numpy as np
 
 from diagrams import step_profile
 from apps.common import ArgumentParser, checked, float_in, prepare_output, run_main, write_json
-from apps.common import BadInput, UsageError, bad_numbers, bad_outputs, seed
+from apps.common import BadInput, ResultsWriter, UsageError, bad_numbers, bad_outputs, seed
 
 
 def _scenario(config, p_HP, seconds, action, profile=None):
@@ -186,18 +186,12 @@ def task_main(args) -> int:
     from diagrams.physics_floor import BenchmarkTask
     from diagrams.tasks import ordered
     tasks = ordered() if args.task == "all" else [args.task]
-    out = dict(drake_version=version("drake"), floor=args.floor, tasks={})
-    try:
+    # On Ctrl-C the tasks that finished are written, marked interrupted (exit 130).
+    with ResultsWriter(args.json, records_key="tasks", drake_version=version("drake"),
+                       floor=args.floor) as results:
         for task in tasks:
-            out["tasks"][task] = BenchmarkTask(task, seed=args.seed, floor=args.floor)
-    except KeyboardInterrupt:   # write the tasks that finished, then exit 130
-        if args.json:
-            write_json(args.json, dict(out, interrupted=True))
-        raise
-    out["interrupted"] = False
-    _print(out)
-    if args.json:
-        write_json(args.json, out)
+            _print(results.add(BenchmarkTask(task, seed=args.seed, floor=args.floor)),
+                   f"{task}.")
     return 0
 
 
