@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.primitives import Adder, Gain, Saturation
+from pydrake.systems.primitives import Adder, Gain, MatrixGain, Multiplexer, Saturation
 
 from systems.peg_in_hole.force_guided_search import ForceGuidedSearch, SearchGeometry
 
@@ -29,6 +29,10 @@ class ForceSearchConfig:
     drop_depth: float = 0.0015
     insert_step: float = 0.01
     max_presses: int = 30
+    #: The largest move (m) a learned residual on the probes adds to each
+    #: probe the search chooses (the residual's base ``search_probes``); the
+    #: search alone does not read it.
+    probe_shift: float = 0.002
 
     def validate(self) -> "ForceSearchConfig":
         for f in dataclasses.fields(self):
@@ -51,18 +55,23 @@ def pivot_length(config) -> float:
     return PEG_TOP_IN_HAND_Z + config.scene.peg_length - FINGERTIP_Z
 
 
-def searching(config):
-    """The task config observing what the search reads (the wrench and the tilt)."""
-    observation = dataclasses.replace(config.observation, wrench=True, tilt=True, history=1)
+def searching(config, probes: bool = False):
+    """The task config observing what the search reads (the wrench and the
+    tilt), and with ``probes`` the search's state (what a residual on its
+    probes observes)."""
+    observation = dataclasses.replace(config.observation, wrench=True, tilt=True, history=1,
+                                      search=bool(probes))
     return dataclasses.replace(config, observation=observation).validate()
 
 
 def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, substepper,
-                         residual: bool = False):
+                         residual: bool = False, probes: bool = False):
     """Add the search (config: a PegInHoleConfig observing wrench and tilt, its
     mixer in region mode) and wire it: the observer's observations, the
     nominal's proposal and region, the sub-stepper's step_done in; its a_l
-    into the mixer, or with ``residual`` the sum of AddResidualOverSearch.
+    into the mixer, or with ``residual`` the sum of AddResidualOverSearch, or
+    with ``residual`` and ``probes`` its a_l into the mixer and the learned
+    residual into its probe_shift (AddResidualOnProbes).
     Returns (the system, the input port of the learned residual a_r or None)."""
     o, m = config.observation, config.mixer
     if not (o.wrench and o.tilt and o.history == 1):
@@ -77,17 +86,43 @@ def AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer, subst
         inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0
                         else -float("inf")),
         max_translation=s.max_translation, continue_threshold=s.continue_threshold)
+    parameters = dataclasses.asdict(c)
+    shift = parameters.pop("probe_shift")
     search = builder.AddNamedSystem("force_search", ForceGuidedSearch(
         geometry, time_step=config.scenario.plant_config.time_step,
-        **dataclasses.asdict(c)))
+        probe_shift=shift if residual and probes else 0.0, **parameters))
     builder.Connect(observer.GetOutputPort("observations"), search.GetInputPort("observations"))
     builder.Connect(nominal.GetOutputPort("a_n"), search.GetInputPort("a_n"))
     builder.Connect(nominal.GetOutputPort("region"), search.GetInputPort("region"))
     builder.Connect(substepper.GetOutputPort("step_done"), search.GetInputPort("step_done"))
-    if not residual:
+    if not residual or probes:
         builder.Connect(search.GetOutputPort("a_l"), mixer.GetInputPort("a_l"))
+    if not residual:
         return search, None
+    if probes:
+        return search, AddResidualOnProbes(builder, search)
     return search, AddResidualOverSearch(builder, search, mixer, m.residual_scale)
+
+
+def AddResidualOnProbes(builder, search):
+    """A learned residual on the search's probes: the first two components of
+    a_r (6, in [-1, 1], as every residual's) into the search's probe_shift (a
+    MatrixGain selecting them). Returns the input port of a_r."""
+    select = builder.AddNamedSystem("probe_shift_select", MatrixGain(np.eye(2, 6)))
+    builder.Connect(select.get_output_port(), search.GetInputPort("probe_shift"))
+    return select.get_input_port()
+
+
+def AddSearchObservations(builder, observer, search):
+    """The observations of a residual on the probes: the observer's (18) then
+    the search's search_state, one vector (a Multiplexer). Returns its output
+    port."""
+    from systems.peg_in_hole.force_guided_search import SEARCH_STATE_SIZE
+    n = observer.GetOutputPort("observations").size()
+    mux = builder.AddNamedSystem("search_observations", Multiplexer([n, SEARCH_STATE_SIZE]))
+    builder.Connect(observer.GetOutputPort("observations"), mux.get_input_port(0))
+    builder.Connect(search.GetOutputPort("search_state"), mux.get_input_port(1))
+    return mux.get_output_port()
 
 
 def AddResidualOverSearch(builder, search, mixer, scale: float):

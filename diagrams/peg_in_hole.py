@@ -11,7 +11,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.kinematics import SolvePoseIK
-from diagrams.peg_force_search import AddForceGuidedSearch, ForceSearchConfig, searching
+from diagrams.peg_force_search import (AddForceGuidedSearch, AddSearchObservations,
+                                       ForceSearchConfig, searching)
 from diagrams.scenario import Scenario
 from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
@@ -22,6 +23,7 @@ from systems.control.body_frame_pose import BodyFramePose
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
 from systems.control.external_wrench_estimator import ExternalWrenchEstimator
+from systems.peg_in_hole.force_guided_search import SEARCH_STATE_SIZE
 from systems.peg_in_hole.peg_hole_observer import PegHoleObserver, observation_size
 
 
@@ -59,16 +61,20 @@ class ObservationConfig:
     """What the residual observes (one place for training and evaluation):
     the thesis's 10-D observation, with ``wrench`` the external wrench at the
     peg bottom estimated from the joint torques (6), with ``tilt`` the peg's
-    tilt in the hand (2), and the last ``history`` of them stacked (newest
-    first; the stack is cleared at each episode's start)."""
+    tilt in the hand (2), with ``search`` the force search's state
+    (systems.peg_in_hole.force_guided_search.SEARCH_STATE_SIZE: what a
+    residual on its probes observes; with wrench, tilt and a history of 1
+    only), and the last ``history`` of them stacked (newest first; the stack
+    is cleared at each episode's start)."""
     wrench: bool = False
     tilt: bool = False
     history: int = 1
+    search: bool = False
 
     @property
     def size(self) -> int:
         """Size of one observation."""
-        return observation_size(self.wrench, self.tilt)
+        return observation_size(self.wrench, self.tilt) + SEARCH_STATE_SIZE * bool(self.search)
 
     @property
     def stacked_size(self) -> int:
@@ -79,6 +85,9 @@ class ObservationConfig:
                 not 1 <= self.history <= 64:
             raise ValueError(f"ObservationConfig.history = {self.history!r}: must be an "
                              "integer in [1, 64]")
+        if self.search and not (self.wrench and self.tilt and self.history == 1):
+            raise ValueError("ObservationConfig.search observes the force search, which reads "
+                             "the wrench and the tilt: it needs wrench and tilt true, history 1")
         return self
 
 
@@ -186,8 +195,8 @@ class PegInHoleDiagram(TaskDiagram):
 
 
 def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
-                  force_search: bool = False,
-                  residual_input: bool = False) -> PegInHoleDiagram:
+                  force_search: bool = False, residual_input: bool = False,
+                  probe_residual: bool = False) -> PegInHoleDiagram:
     """Input ``a_l`` (6, residual action in [-1, 1]) unless ``residual_actor``
     (a models.residual_actor.ResidualActor) is given: then a ResidualPolicy
     system computes a_l from the observations inside the diagram. Outputs
@@ -203,8 +212,19 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     ``mixer.residual_scale`` times the residual's, AddResidualOverSearch):
     ``residual_actor`` trained on that base inside the diagram, or with
     ``residual_input`` the input ``a_l`` (the search's own command is then
-    the output ``a_search``)."""
-    config = (searching(config) if force_search else dataclasses.replace(config)).validate()
+    the output ``a_search``). A residual on the search's probes instead
+    (``probe_residual`` with ``residual_input``, or an actor of base
+    ``search_probes``) moves each probe the search chooses by
+    ``force_search.probe_shift`` times its first two components; the
+    diagram then observes the search's state too (``observations`` of 29:
+    the observer's, then the search's search_state)."""
+    probes = probe_residual or getattr(residual_actor, "base", None) == "search_probes"
+    if probes and not force_search:
+        raise ValueError("a residual on the search's probes needs force_search")
+    if probe_residual and not residual_input:
+        raise ValueError("probe_residual takes the residual as the input a_l (residual_input)")
+    config = (searching(config, probes) if force_search
+              else dataclasses.replace(config)).validate()
     scene = config.scene
     builder = DiagramBuilder()
     stack = AddCompliantStack(builder, config.scenario)
@@ -255,22 +275,24 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
     if residual_input and (residual_actor is not None or not force_search):
         raise ValueError("residual_input takes a residual over the force search (force_search, "
                          "no residual_actor)")
-    if residual_actor is not None and residual_actor.base != ("force_search" if force_search
-                                                              else "nominal"):
+    base = ("search_probes" if probes else "force_search") if force_search else "nominal"
+    if residual_actor is not None and residual_actor.base != base:
         raise ValueError(f"the residual actor was trained on the {residual_actor.base} base; "
-                         f"this diagram's is {'force_search' if force_search else 'nominal'}")
-    if (force_search and residual_actor is not None
-            and residual_actor.residual_scale != config.mixer.residual_scale):
-        raise ValueError(f"the residual actor was trained at mixer.residual_scale "
-                         f"{residual_actor.residual_scale}; this task's is "
-                         f"{config.mixer.residual_scale}")
+                         f"this diagram's is {base}")
+    scale_name, scale = (("force_search.probe_shift", config.force_search.probe_shift) if probes
+                         else ("mixer.residual_scale", config.mixer.residual_scale))
+    if force_search and residual_actor is not None and residual_actor.residual_scale != scale:
+        raise ValueError(f"the residual actor was trained at {scale_name} "
+                         f"{residual_actor.residual_scale}; this task's is {scale}")
     a_l = mixer.GetInputPort("a_l")             # where the learned residual goes
     if force_search:
         learned = residual_input or residual_actor is not None
         search, a_l = AddForceGuidedSearch(builder, config, scene, observer, nominal, mixer,
-                                           substepper, residual=learned)
+                                           substepper, residual=learned, probes=probes)
         builder.ExportOutput(search.GetOutputPort("a_l"), "a_search" if learned else "a_l")
         builder.ExportOutput(search.GetOutputPort("phase"), "phase")
+    observations = (AddSearchObservations(builder, observer, search) if probes
+                    else observer.GetOutputPort("observations"))
     if residual_actor is not None:
         from systems.peg_in_hole.residual_policy import ResidualPolicy
         if residual_actor.observation_size != o.size or residual_actor.history != 1:
@@ -280,12 +302,13 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
                 f"take this task's 1 x {o.size} (run a stacked actor with "
                 "diagrams.baselines.ActorPolicy)")
         residual = builder.AddNamedSystem("residual_policy", ResidualPolicy(residual_actor))
-        builder.Connect(observer.GetOutputPort("observations"), residual.GetInputPort("observations"))
+        builder.Connect(observations, residual.GetInputPort("observations"))
         builder.Connect(residual.GetOutputPort("a_l"), a_l)
         builder.ExportOutput(residual.GetOutputPort("a_l"), "a_l")
     elif a_l is not None:                       # the search's alone leaves None
         builder.ExportInput(a_l, "a_l")
-    for name in ("observations", "reward", "success", "slipped", "done"):
+    builder.ExportOutput(observations, "observations")
+    for name in ("reward", "success", "slipped", "done"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
     builder.ExportOutput(mixer.GetOutputPort("lambda"), "lambda")
     builder.ExportOutput(mixer.GetOutputPort("a_t"), "a_t")
@@ -427,8 +450,10 @@ def PresetName(scene: PegHoleScene) -> str:
 
 def Observing(config: PegInHoleConfig, actor) -> PegInHoleConfig:
     """The config observing what a residual actor was trained on (its policy
-    file records the observation: wrench, tilt, history); unchanged for None."""
+    file records the observation: wrench, tilt, search, history); unchanged
+    for None."""
     if actor is None:
         return config
     return dataclasses.replace(config, observation=ObservationConfig(
-        wrench=actor.wrench, tilt=actor.tilt, history=actor.history)).validate()
+        wrench=actor.wrench, tilt=actor.tilt, history=actor.history,
+        search=actor.search)).validate()

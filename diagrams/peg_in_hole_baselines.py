@@ -120,7 +120,7 @@ def MakePolicy(name: str, config):
     config's SpiralConfig), ``force_search`` (the force-guided search inside the
     diagram, the config's ForceSearchConfig) or ``residual:PATH`` (a trained actor: inside the
     diagram, or from outside it over a stack of observations; one trained on the
-    force search's base sits on top of the search inside the diagram). Returns
+    force search's base, or on its probes, sits on top of the search inside the diagram). Returns
     (policy run from outside the diagram, the config observing what the actor
     was trained on, builder options); ValueError for an unknown name or a bad
     spiral, PolicyFileError for a bad actor file."""
@@ -130,13 +130,13 @@ def MakePolicy(name: str, config):
     actor = LoadResidual(name)
     if actor is not None:
         config = Observing(config, actor)
-        over_search = actor.base == "force_search"   # on top of the force-guided search
-        if over_search:
+        if actor.base != "nominal":     # on the force-guided search or its probes
             from diagrams.peg_force_search import searching
             if actor.history > 1 or config.mixer.mode != "region":
                 raise ValueError(f"{name}: a residual over the force search acts inside the "
                                  "diagram (history 1) through the region mixer")
-            return None, searching(config), {"force_search": True, "residual_actor": actor}
+            return None, searching(config, actor.search), {"force_search": True,
+                                                           "residual_actor": actor}
         if actor.history > 1:        # a stacked actor acts from outside the diagram
             return ActorPolicy(actor), config, {}
         return NominalPolicy(), config, {"residual_actor": actor}

@@ -15,6 +15,7 @@ import numpy as np
 from diagrams.episode import TaskEpisode
 from diagrams.peg_in_hole import PegInHoleConfig
 from models.residual_actor import ACTION_DIMS, ACTION_SIZE, OBSERVATION_SIZE, ObservationStack
+from systems.peg_in_hole.force_guided_search import SEARCH_STATE_SIZE
 
 
 class PegInHoleEnv(gym.Env):
@@ -43,7 +44,10 @@ class PegInHoleEnv(gym.Env):
     sits on: the nominal region policy (the mixer adds a_l to it), or the
     force-guided search (the residual is added to the search's a_l, scaled by
     ``mixer.residual_scale``; the task must then observe the wrench and the
-    tilt, which the search reads)."""
+    tilt, which the search reads), or the search's probes (the residual's
+    first two components move each probe the search chooses, by
+    ``force_search.probe_shift``; the task must also observe the search's
+    state)."""
 
     metadata = {"render_modes": []}
 
@@ -66,12 +70,16 @@ class PegInHoleEnv(gym.Env):
         self.config = config or PegInHoleConfig()
         self.action_penalty = float(action_penalty)
         o = self.config.observation
-        if base == "force_search" and not (o.wrench and o.tilt):
+        if base != "nominal" and not (o.wrench and o.tilt):
             raise ValueError("a residual over the force search observes what the search reads: "
                              "the task's observation needs wrench and tilt")
+        if (base == "search_probes") != o.search:
+            raise ValueError("a residual on the search's probes, and only it, observes the "
+                             "search's state (task observation.search)")
         self.base = base
         self.episode = TaskEpisode("peg_in_hole", self.config, **(
-            dict(force_search=True, residual_input=True) if base == "force_search" else {}))
+            {} if base == "nominal" else dict(force_search=True, residual_input=True,
+                                              probe_residual=base == "search_probes")))
         hole_depth = self.config.scene.hole_depth
         self._end_height = hole_depth - end_depth if end_depth > 0 else None
         o = self.config.observation
@@ -81,6 +89,8 @@ class PegInHoleEnv(gym.Env):
         bound = np.full(o.size, 2.0, np.float32)
         if o.wrench:
             bound[OBSERVATION_SIZE:OBSERVATION_SIZE + 6] = 1e4
+        if o.search:        # the probe's offset is clipped to 3 search radii
+            bound[o.size - SEARCH_STATE_SIZE:] = 3.0
         bound = np.tile(bound, o.history)
         self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (action_dims,), np.float32)

@@ -15,11 +15,14 @@ from torch import nn
 from d2a_io.inputs import InputFileError, check_input_file
 
 FORMAT = "d2a-residual-actor"
-VERSION = 4                  # 3: records the observation (size, wrench, tilt, history); 4: the base
+VERSION = 5                  # 3: records the observation (size, wrench, tilt, history); 4: the
+#                              base; 5: whether it observes the search's state
 #: The scripted policies a residual can sit on (the file's ``base``): the
-#: nominal region policy (diagrams.peg_in_hole's mixer adds a_l to it) or the
-#: force-guided search (diagrams.peg_force_search: a_l is added to the search's).
-BASES = ("nominal", "force_search")
+#: nominal region policy (diagrams.peg_in_hole's mixer adds a_l to it), the
+#: force-guided search (diagrams.peg_force_search: a_l is added to the
+#: search's) or the search's probes (the residual moves each probe the search
+#: chooses; it observes the search's state).
+BASES = ("nominal", "force_search", "search_probes")
 OBSERVATION_SIZE = 10
 ACTION_SIZE = 6
 ACTION_DIMS = (2, 3, 6)      # the leading components of the 6-D a_l that an actor drives
@@ -38,8 +41,9 @@ WRENCH_SCALE = np.array([0.1, 0.1, 0.1, 2, 2, 2], dtype=np.float32)
 TILT_SCALE = np.array([100, 100], dtype=np.float32)
 
 
-def observation_normalization(wrench: bool = False, tilt: bool = False):
-    """(offset, scale) of one observation of the given kind."""
+def observation_normalization(wrench: bool = False, tilt: bool = False, search: bool = False):
+    """(offset, scale) of one observation of the given kind (the search's
+    state is of order one already)."""
     offset, scale = [OBS_OFFSET], [OBS_SCALE]
     if wrench:
         offset.append(np.zeros(6, np.float32))
@@ -47,6 +51,10 @@ def observation_normalization(wrench: bool = False, tilt: bool = False):
     if tilt:
         offset.append(np.zeros(2, np.float32))
         scale.append(TILT_SCALE)
+    if search:
+        from systems.peg_in_hole.force_guided_search import SEARCH_STATE_SIZE
+        offset.append(np.zeros(SEARCH_STATE_SIZE, np.float32))
+        scale.append(np.ones(SEARCH_STATE_SIZE, np.float32))
     return np.concatenate(offset), np.concatenate(scale)
 
 
@@ -106,14 +114,17 @@ def make_mlp(in_dim: int, hidden: list[int], out_dim: int) -> nn.Sequential:
 class ResidualActor(nn.Module):
     """a_l = tanh(MLP(normalise(observation history))) in [-1, 1]^6. One
     observation has len(obs_offset) components (10: the thesis's); ``wrench``
-    and ``tilt`` record which extras those are (diagrams.peg_in_hole.ObservationConfig);
-    ``base`` the scripted policy it was trained on (one of BASES) and, over the
-    force search, ``residual_scale``: the share of a_r the search's a_l was
-    given in training (diagrams.peg_in_hole.MixerConfig.residual_scale)."""
+    ``tilt`` and ``search`` record which extras those are
+    (diagrams.peg_in_hole.ObservationConfig); ``base`` the scripted policy it
+    was trained on (one of BASES) and ``residual_scale`` the scale its a_r was
+    given in training: over the force search the share of the search's a_l
+    (diagrams.peg_in_hole.MixerConfig.residual_scale), on its probes the
+    largest probe shift (m, ForceSearchConfig.probe_shift)."""
 
     def __init__(self, hidden=(40,), history: int = 1, action_dims: int = ACTION_SIZE,
                  obs_offset=OBS_OFFSET, obs_scale=OBS_SCALE, wrench: bool = False,
-                 tilt: bool = False, base: str = "nominal", residual_scale: float = 1.0):
+                 tilt: bool = False, base: str = "nominal", residual_scale: float = 1.0,
+                 search: bool = False):
         super().__init__()
         if base not in BASES:
             raise ValueError(f"base = {base!r}: must be one of {', '.join(BASES)}")
@@ -123,7 +134,10 @@ class ResidualActor(nn.Module):
         if len(obs_offset) != len(obs_scale):
             raise ValueError("obs_offset and obs_scale must have the same size")
         self.observation_size = len(obs_offset)
-        self.wrench, self.tilt = bool(wrench), bool(tilt)
+        self.wrench, self.tilt, self.search = bool(wrench), bool(tilt), bool(search)
+        if self.search != (base == "search_probes"):
+            raise ValueError("an actor observes the search's state exactly when it sits on the "
+                             "search's probes (base search_probes)")
         if action_dims not in ACTION_DIMS:
             raise ValueError("action_dims must be 2 (horizontal translation), 3 (translation) "
                              "or 6 (translation, rotation)")
@@ -157,6 +171,7 @@ def save_actor(actor: ResidualActor, path) -> None:
     data = {"format": FORMAT, "version": VERSION, "hidden": list(actor.hidden),
             "history": actor.history, "action_dims": actor.action_dims,
             "observation_size": n, "wrench": actor.wrench, "tilt": actor.tilt, "base": actor.base,
+            "search": actor.search,
             "residual_scale": actor.residual_scale,
             "obs_offset": actor.normalize.offset[:n].tolist(),
             "obs_scale": actor.normalize.scale[:n].tolist(),
@@ -188,8 +203,8 @@ def load_actor(path, observation=None) -> ResidualActor:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise PolicyFileError(f"{path}: not a {FORMAT} file")
     version = data.get("version")
-    if version not in (1, 2, 3, VERSION):
-        raise PolicyFileError(f"{path}: version {version} is not 1, 2, 3 or {VERSION}")
+    if version not in (1, 2, 3, 4, VERSION):
+        raise PolicyFileError(f"{path}: version {version} is not 1, 2, 3, 4 or {VERSION}")
     offset, scale = ((OBS_OFFSET_V1, OBS_SCALE_V1) if version == 1 else
                      (data.get("obs_offset"), data.get("obs_scale")))
     size = data.get("observation_size", OBSERVATION_SIZE) if version >= 3 else OBSERVATION_SIZE
@@ -197,8 +212,12 @@ def load_actor(path, observation=None) -> ResidualActor:
         else (False, False)
     base, residual_scale = (data.get("base"), data.get("residual_scale")) if version >= 4 \
         else ("nominal", 1.0)
-    if base not in BASES:
+    search = data.get("search") if version >= 5 else False
+    if base not in BASES or (version < 5 and base == "search_probes"):
         raise PolicyFileError(f"{path}: base {base!r} is not one of {', '.join(BASES)}")
+    if not isinstance(search, bool) or search != (base == "search_probes"):
+        raise PolicyFileError(f"{path}: no valid 'search' (whether it observes the search's "
+                              f"state: exactly with base search_probes): {search!r}")
     if isinstance(residual_scale, bool) or not isinstance(residual_scale, (int, float)) or \
             not 0 < residual_scale <= 1:
         raise PolicyFileError(f"{path}: no valid residual_scale (in (0, 1]): {residual_scale!r}")
@@ -219,18 +238,18 @@ def load_actor(path, observation=None) -> ResidualActor:
         raise PolicyFileError(f"{path}: action_dims {action_dims!r} is not one of {ACTION_DIMS}")
     if observation is not None:
         want = (observation.size, bool(observation.wrench), bool(observation.tilt),
-                observation.history)
-        if (size, wrench, tilt, history) != want:
+                bool(getattr(observation, "search", False)), observation.history)
+        if (size, wrench, tilt, search, history) != want:
             raise PolicyFileError(
-                f"{path}: made for observations of size {size} (wrench {wrench}, tilt {tilt}) "
-                f"x history {history}; the task observes size {want[0]} (wrench {want[1]}, "
-                f"tilt {want[2]}) x history {want[3]}")
+                f"{path}: made for observations of size {size} (wrench {wrench}, tilt {tilt}, "
+                f"search {search}) x history {history}; the task observes size {want[0]} "
+                f"(wrench {want[1]}, tilt {want[2]}, search {want[3]}) x history {want[4]}")
     if not isinstance(data.get("state_dict"), dict):
         raise PolicyFileError(f"{path}: no weights ('state_dict')")
     try:
         actor = ResidualActor(hidden, history, action_dims, obs_offset=offset, obs_scale=scale,
                               wrench=wrench, tilt=tilt, base=base,
-                              residual_scale=residual_scale)
+                              residual_scale=residual_scale, search=search)
     except (TypeError, ValueError) as e:
         raise PolicyFileError(f"{path}: {e}") from None
     try:

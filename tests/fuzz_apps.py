@@ -210,7 +210,13 @@ def make_inputs(d: Path) -> Path:
                        "tag": "task:\n  scenario:\n    scene: !PickPlaceScene {}\n",
                        "base": "env:\n  base: spiral\n",
                        "base_obs": "env:\n  base: force_search\n",
-                       "rscale": "task:\n  mixer:\n    residual_scale: 1.5\n"}.items():
+                       "rscale": "task:\n  mixer:\n    residual_scale: 1.5\n",
+                       "probes_obs": "env:\n  base: search_probes\n  action_dims: 2\ntask:\n"
+                                     "  observation:\n    wrench: true\n    tilt: true\n",
+                       "probes_dims": "env:\n  base: search_probes\n  action_dims: 3\ntask:\n"
+                                      "  observation:\n    wrench: true\n    tilt: true\n"
+                                      "    search: true\n",
+                       "shift": "task:\n  force_search:\n    probe_shift: -0.002\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "binary.yaml").write_bytes(evil)
     # sweep specs (apps.experiments sweep)

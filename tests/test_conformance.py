@@ -23,7 +23,8 @@ from systems.control.cartesian_impedance_controller import CartesianImpedanceCon
 from systems.control.external_wrench_estimator import ExternalWrenchEstimator
 from systems.control.finger_controller import FingerController
 from systems.control.trajectory_substepper import TrajectorySubstepper
-from systems.peg_in_hole.force_guided_search import LANDING, ForceGuidedSearch, SearchGeometry
+from systems.peg_in_hole.force_guided_search import (LANDING, SEARCH_STATE_SIZE, ForceGuidedSearch,
+                                                     SearchGeometry)
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
 from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
@@ -170,11 +171,14 @@ CASES = {
     ForceGuidedSearch: (
         lambda: ForceGuidedSearch(SearchGeometry(top=0.13, lam=0.5, inserted_below=0.12,
                                                  max_translation=0.01, continue_threshold=0.003,
-                                                 peg_radius=0.025, hole_radius=0.0255)),
+                                                 peg_radius=0.025, hole_radius=0.0255),
+                                  probe_shift=0.002),
         {"observations": np.r_[np.zeros(7), 0.0, 0.0, 0.14, np.zeros(8)], "a_n": np.zeros(6),
-         "region": [3], "step_done": [1]},
-        {"a_l": 6, "phase": 1, "probes": 1}, {("observations", "a_l"): True,
-                                               ("step_done", "a_l"): False},
+         "region": [3], "step_done": [1], "probe_shift": np.zeros(2)},
+        {"a_l": 6, "phase": 1, "probes": 1, "search_state": SEARCH_STATE_SIZE},
+        {("observations", "a_l"): True, ("step_done", "a_l"): False,
+         ("probe_shift", "a_l"): True, ("observations", "search_state"): True,
+         ("probe_shift", "search_state"): False},
         _check_force_search),
     ExternalWrenchEstimator: (
         lambda: ExternalWrenchEstimator(PLANT, TOOL_FRAME, load_body="payload",

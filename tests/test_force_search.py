@@ -305,7 +305,8 @@ def test_insert_and_run_task_select_the_search_by_name(tmp_path, capsys):
                         "--horizon", "2", "--json", str(tmp_path / "r.json")]) == 0
     summary = json.loads((tmp_path / "r.json").read_text())
     assert summary["policy"] == "force_search" and summary["records"][0]["steps"] == 2
-    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 1}
+    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 1,
+                                      "search": False}
     assert insert.main(["--policy", "force_search", "--mixer", "constant"]) == 2
     assert run_task.main(["screw", "--policy", "force_search"]) == 2
     assert "peg_in_hole policy" in capsys.readouterr().err

@@ -289,7 +289,8 @@ def test_insert_runs_a_stacked_wrench_policy_with_the_observation_its_file_recor
                         "--horizon", "2", "--preset", "tight", "--grasp", "friction",
                         "--json", str(tmp_path / "r.json")]) == 0
     summary = json.loads((tmp_path / "r.json").read_text())
-    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 2}
+    assert summary["observation"] == {"wrench": True, "tilt": True, "history": 2,
+                                      "search": False}
     assert summary["grasp"] == "friction" and summary["preset"] == "tight"
     assert summary["records"][0]["steps"] == 2
 

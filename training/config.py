@@ -77,7 +77,9 @@ class EnvConfig:
     # the nominal region policy, or the force-guided search (the residual is
     # added to the search's a_l, task.mixer.residual_scale times it; the task
     # must observe the wrench and the tilt, with history 1, so that the actor
-    # runs inside the diagram).
+    # runs inside the diagram), or the search's probes (search_probes: the
+    # residual's dx, dy move each probe the search chooses, by
+    # task.force_search.probe_shift; the task also observes the search's state).
     base: str = "nominal"
 
 
@@ -130,10 +132,16 @@ def check_config(c: TrainConfig) -> TrainConfig:
     if c.env.base not in BASES:
         raise ValueError(f"env.base = {c.env.base!r}: choose one of {', '.join(BASES)}")
     o = c.task.observation
-    if c.env.base == "force_search" and not (o.wrench and o.tilt and o.history == 1):
-        raise ValueError("env.base = 'force_search' needs task.observation with wrench and tilt "
+    if c.env.base != "nominal" and not (o.wrench and o.tilt and o.history == 1):
+        raise ValueError(f"env.base = {c.env.base!r} needs task.observation with wrench and tilt "
                          "true and history 1 (what the search reads; the actor runs inside the "
                          "diagram)")
+    if (c.env.base == "search_probes") != bool(o.search):
+        raise ValueError("task.observation.search (the search's state) goes with env.base = "
+                         "'search_probes', and only with it")
+    if c.env.base == "search_probes" and c.env.action_dims != 2:
+        raise ValueError("env.base = 'search_probes' moves the probes in x and y: "
+                         "env.action_dims must be 2")
     try:
         c.task.validate()
     except (ValueError, KeyError) as e:

@@ -97,7 +97,8 @@ def _features_extractor(observation):
     its kind and stacked history) normalised as the exported actor does."""
     from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
     from models.residual_actor import ObservationNormalizer, observation_normalization
-    offset, scale = observation_normalization(observation.wrench, observation.tilt)
+    offset, scale = observation_normalization(observation.wrench, observation.tilt,
+                                              observation.search)
 
     class NormalizedObservation(BaseFeaturesExtractor):
         def __init__(self, observation_space):
@@ -141,12 +142,14 @@ def export_actor(model, config: TrainConfig):
     import torch
     from models.residual_actor import ResidualActor, observation_normalization
     o = config.task.observation
-    offset, scale = observation_normalization(o.wrench, o.tilt)
+    offset, scale = observation_normalization(o.wrench, o.tilt, o.search)
+    scale_of_a_r = (config.task.force_search.probe_shift if config.env.base == "search_probes"
+                    else config.task.mixer.residual_scale)
     with torch.random.fork_rng(devices=[]):
         actor = ResidualActor(config.td3.hidden, o.history, config.env.action_dims,
                               obs_offset=offset, obs_scale=scale, wrench=o.wrench, tilt=o.tilt,
-                              base=config.env.base,
-                              residual_scale=config.task.mixer.residual_scale)
+                              base=config.env.base, residual_scale=scale_of_a_r,
+                              search=o.search)
     actor.mu.load_state_dict(model.actor.mu.state_dict())
     return actor.eval()
 

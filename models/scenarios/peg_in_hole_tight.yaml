@@ -52,3 +52,8 @@ force_search:
   drop_depth: 0.0015
   insert_step: 0.01
   max_presses: 30
+  # The largest move (m) a residual on the probes adds to each probe
+  # (--policy residual:PATH with an actor of base search_probes,
+  # models/training/residual_search_tight_probes.yaml); the search alone does
+  # not read it.
+  probe_shift: 0.002

@@ -56,6 +56,8 @@ _HEAD = 6
 _PRESS = 6
 # Points on the peg's bottom rim at which the model puts the contact (2 degrees apart).
 _RIM = np.stack([np.cos(a := np.linspace(-np.pi, np.pi, 181)[:-1]), np.sin(a)], axis=1)
+#: Size of the ``search_state`` output (ForceGuidedSearch.search_state).
+SEARCH_STATE_SIZE = 11
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,15 @@ class ForceGuidedSearch(LeafSystem):
     over: a new learning step starts at this tick).
     Outputs: ``a_l`` (6, in [-1, 1], the residual input of the region mixer,
     computed so that the mixed step reaches the search's goal), ``phase`` (1,
-    see PHASE_NAMES), ``probes`` (1, presses read on the block).
+    see PHASE_NAMES), ``probes`` (1, presses read on the block),
+    ``search_state`` (SEARCH_STATE_SIZE: what a learned residual on the
+    search's probes observes, search_state()).
+
+    With ``probe_shift`` > 0 (m) an input ``probe_shift`` (2, in [-1, 1])
+    moves each probe the search chooses by ``probe_shift`` times it (x, y in
+    H), a learned residual on the probe's choice: it acts only at the steps
+    that choose a probe, and the probe's move and press both go to the moved
+    target.
 
     Where the hole may be: a grid of candidate centres (``grid`` m apart) in
     the disk of ``search_radius`` (m) about the estimate. Each press on the
@@ -121,7 +131,8 @@ class ForceGuidedSearch(LeafSystem):
                  reading_sigma: float = 0.35, reading_cap: float = 2.25,
                  probe_band: float = 2.5, unsupported_depth: float = 0.003,
                  drop_depth: float = 0.0015, insert_step: float = 0.01,
-                 max_presses: int = 30, time_step: float = 0.001):
+                 max_presses: int = 30, time_step: float = 0.001,
+                 probe_shift: float = 0.0):
         super().__init__()
         for name, value in dict(touch_depth=touch_depth, lift=lift, press_depth=press_depth,
                                 contact_force=contact_force, search_radius=search_radius,
@@ -132,6 +143,8 @@ class ForceGuidedSearch(LeafSystem):
                                 time_step=time_step).items():
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} = {value}: must be positive")
+        if not (np.isfinite(probe_shift) and probe_shift >= 0):
+            raise ValueError(f"probe_shift = {probe_shift}: must be >= 0 (m)")
         if int(max_presses) != max_presses or max_presses < 1:
             raise ValueError("max_presses must be a positive integer")
         if not 0 <= geometry.lam < 1:
@@ -146,6 +159,7 @@ class ForceGuidedSearch(LeafSystem):
         self._band, self._unsupported = probe_band, unsupported_depth
         self._clearance = geometry.hole_radius - geometry.peg_radius
         self._max = int(max_presses)
+        self._radius, self._shift_scale = search_radius, float(probe_shift)
         n = int(np.floor(search_radius / grid))
         xy = np.stack(np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1)), -1).reshape(-1, 2)
         xy = xy * grid
@@ -154,18 +168,24 @@ class ForceGuidedSearch(LeafSystem):
         self._a_n = self.DeclareVectorInputPort("a_n", 6)
         self._region = self.DeclareVectorInputPort("region", 1)
         self._done = self.DeclareVectorInputPort("step_done", 1)
+        self._shift = (self.DeclareVectorInputPort("probe_shift", 2) if probe_shift > 0
+                       else None)
         self._state = self.DeclareDiscreteState(self.initial_state())
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=time_step, offset_sec=0.0,
                                                 update=self._Update)
-        self.DeclareVectorOutputPort("a_l", 6, self._CalcAction, prerequisites_of_calc={
-            self.discrete_state_ticket(self._state), self._obs.ticket(), self._a_n.ticket(),
-            self._region.ticket()})
+        inputs = {self.discrete_state_ticket(self._state), self._obs.ticket(),
+                  self._a_n.ticket(), self._region.ticket()}
+        self.DeclareVectorOutputPort("a_l", 6, self._CalcAction, prerequisites_of_calc=inputs | (
+            {self._shift.ticket()} if self._shift is not None else set()))
         self.DeclareVectorOutputPort(
             "phase", 1, lambda c, out: out.SetFromVector([self._x(c)[0]]),
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
         self.DeclareVectorOutputPort(
             "probes", 1, lambda c, out: out.SetFromVector([self._x(c)[4]]),
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareVectorOutputPort(
+            "search_state", SEARCH_STATE_SIZE, self._CalcSearchState,
+            prerequisites_of_calc=inputs)
 
     def initial_state(self) -> np.ndarray:
         x = np.zeros(_HEAD + _PRESS * self._max + len(self._candidates))
@@ -239,9 +259,10 @@ class ForceGuidedSearch(LeafSystem):
         cost = self.candidate_cost(x)
         return self._candidates[cost <= cost.min() + self._band].mean(axis=0)
 
-    def decide(self, x, obs, a_n, region):
+    def decide(self, x, obs, a_n, region, probe_shift=(0.0, 0.0)):
         """(a_l, next state) for the step that starts now, from the state x
-        and the inputs: the whole policy, a pure function."""
+        and the inputs (``probe_shift``: that input, in [-1, 1]; it moves a
+        probe chosen at this step): the whole policy, a pure function."""
         x = np.array(x, float)
         P_t, P_g = obs[:3], obs[7:10]
         f, tau, tilt = obs[10:13], obs[13:16], obs[16:18]
@@ -258,7 +279,7 @@ class ForceGuidedSearch(LeafSystem):
         elif phase == LANDING:
             if touching:
                 x[3] = z
-                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
+                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n, probe_shift)
             if z < g.top - self._drop:                  # went straight in
                 return self._insert_step(x, P_t, P_g, a_n)
             goal = np.array([x[1] - shift[0], x[2] - shift[1],
@@ -270,7 +291,7 @@ class ForceGuidedSearch(LeafSystem):
             if z < x[3] - self._drop:
                 return self._insert_step(x, P_t, P_g, a_n)
             if touching:
-                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n)
+                return self._after_press(x, P_t, P_g, f, tau, tilt, a_n, probe_shift)
             # No support and not down yet: press further in place.
             goal = np.array([x[1] - shift[0], x[2] - shift[1],
                              self.start(P_t, P_g)[2] - self._unsupported])
@@ -281,9 +302,11 @@ class ForceGuidedSearch(LeafSystem):
             return self._insert_step(x, P_t, P_g, a_n)
         return self.residual(goal, P_t, P_g, a_n), x
 
-    def _after_press(self, x, P_t, P_g, f, tau, tilt, a_n):
+    def _after_press(self, x, P_t, P_g, f, tau, tilt, a_n, probe_shift=(0.0, 0.0)):
         """At rest on the block after a press: record it, lift and move to the
-        next probe (the peg bottom, where the tilt puts it, at the probe)."""
+        next probe (the peg bottom, where the tilt puts it, at the probe),
+        moved by the probe_shift parameter (m) times ``probe_shift`` (the
+        input, clipped to [-1, 1])."""
         shift = -self._g.pivot_length * np.asarray(tilt, float)
         # The moment about the bottom B = C + shift: tau_B = tau_C + (C - B) x f.
         tau_B = np.asarray(tau, float) + np.cross(np.r_[-shift, 0.0], f)
@@ -298,7 +321,8 @@ class ForceGuidedSearch(LeafSystem):
                 k -= 1
             x[_HEAD + _PRESS * k:_HEAD + _PRESS * (k + 1)] = press
             x[4] = k + 1
-        x[1:3] = self.next_probe(x)
+        x[1:3] = self.next_probe(x) + self._shift_scale * np.clip(
+            np.asarray(probe_shift, float), -1.0, 1.0)
         x[0] = MOVED
         goal = np.array([x[1] - shift[0], x[2] - shift[1], x[3] + self._lift])
         return self.residual(goal, P_t, P_g, a_n), x
@@ -336,12 +360,41 @@ class ForceGuidedSearch(LeafSystem):
     def _x(self, context):
         return context.get_discrete_state(self._state).get_value()
 
-    def _decision(self, context):
+    def search_state(self, x, decided, P_g, tilt) -> np.ndarray:
+        """What a residual on the probes observes (SEARCH_STATE_SIZE, about
+        order one), from the state ``x`` before this step's decision and the
+        state ``decided`` after it (with no probe shift): the phase after it,
+        one-hot (5, PHASE_NAMES); whether this step chooses a probe (1); the
+        probe target less the peg bottom (x, y in H, over search_radius,
+        clipped to +-3);
+        the presses read (over 10); the root mean square distance of the
+        probe's candidates (the band about the least cost) from the probe, and
+        their share of all candidates."""
+        phase = np.zeros(len(PHASE_NAMES))
+        phase[int(decided[0])] = 1.0
+        chooses = float(decided[0] == MOVED and x[0] in (LANDING, PRESSED))
+        bottom = np.asarray(P_g[:2], float) - self._g.pivot_length * np.asarray(tilt, float)
+        cost = self.candidate_cost(decided)
+        band = self._candidates[cost <= cost.min() + self._band]
+        spread = float(np.sqrt(np.mean(np.sum((band - decided[1:3]) ** 2, axis=1))))
+        offset = np.clip((decided[1:3] - bottom) / self._radius, -3.0, 3.0)
+        return np.r_[phase, chooses, offset, decided[4] / 10,
+                     spread / self._radius, len(band) / len(self._candidates)]
+
+    def _decision(self, context, shifted=True):
+        shift = (self._shift.Eval(context) if shifted and self._shift is not None
+                 else np.zeros(2))
         return self.decide(self._x(context), self._obs.Eval(context), self._a_n.Eval(context),
-                           int(round(self._region.Eval(context)[0])))
+                           int(round(self._region.Eval(context)[0])), shift)
 
     def _CalcAction(self, context, output: BasicVector):
         output.SetFromVector(self._decision(context)[0])
+
+    def _CalcSearchState(self, context, output: BasicVector):
+        obs = self._obs.Eval(context)
+        output.SetFromVector(self.search_state(self._x(context),
+                                               self._decision(context, shifted=False)[1],
+                                               obs[7:10], obs[16:18]))
 
     def _Update(self, context, discrete_state):
         if self._done.Eval(context)[0] < 0.5:
