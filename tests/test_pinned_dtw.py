@@ -325,3 +325,11 @@ def test_lb_enhanced_adds_the_middle_terms_by_default():
     assert dtw.lb_enhanced(z, z, 8, 1, terms) == 30.0
     assert dtw.lb_enhanced(z, z, 8, 1, terms, True) == 30.0
     assert dtw.lb_enhanced(z, z, 8, 1, terms, False) == 0.0
+
+
+def test_kneighbors_names_the_training_series_it_refuses():
+    # a list of training series is checked as "train", each series by its index
+    _raises("train[1]: 2 channels, expected 1 (the other series' channel count)", dtw.kneighbors,
+            [A], [B, np.ones((3, 2))], 1)
+    _raises("train[0]: contains NaN or infinite values", dtw.kneighbors, [A], [[[np.nan]]], 1)
+    _raises("train: no series", dtw.kneighbors, [A], [], 1)

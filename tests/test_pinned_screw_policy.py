@@ -1,8 +1,9 @@
-"""The screw policy's helpers and refusals, by hand (docs/testing.md, "Mutation testing"; a first part:
-the rest of its survivors are listed there, not yet pinned): the tilt correction, the
-wrist count's turns in the counts output, the turn left to a target or to the seat, the
-chunk within joint 7's headroom (share 0.82 of the yaw), the nut's estimated yaw, when a
-slip means the seat without a seat height, and when the seat zone applies.
+"""The screw policy's helpers, refusals and transitions, by hand (docs/testing.md, "Mutation
+testing"; the fourth pass wrote the first part, the seventh the transitions): the tilt
+correction, the wrist count's turns in the counts output, the turn left to a target or to
+the seat, the chunk within joint 7's headroom (share 0.82 of the yaw), the nut's estimated
+yaw, when a slip means the seat without a seat height, when the seat zone applies, and each
+phase's transitions at their bounds (``next_state`` on hand-built states).
 Defaults: 30 mm across flats, 2.5 mm pitch, joint 7 within +-(2.8973 - 0.1) rad."""
 
 import math
@@ -191,3 +192,206 @@ def test_the_tool_pose_input_takes_a_rigid_transform_in_a_diagram():
     pctx.SetDiscreteState(_state(PHASE=TURN, TURNED=2 * math.pi, TURN_START=0.3 + math.pi))
     np.testing.assert_allclose(policy.GetOutputPort("counts").Eval(pctx), [1.5, 0, 0],
                                atol=1e-12)
+
+
+# -- the transitions, tick by tick (docs/testing.md, "seventh pass") ------------------
+# ``next_state`` is driven on hand-built states with the shipped tuning: open width 42 mm
+# (open from 39 mm), close 0.12 s, open 0.05 s, release 0.1 s, stall 0.3 s, close and
+# retreat timeouts 3 s, slip 2 mm, straddle 28 mm, yaw tolerance 2 degrees. C stands at
+# the grasp point: the nut's top 26 mm less the grasp depth 7.25 mm.
+GRASP = (0.5, 0.0, 0.026 - 0.00725)
+SIXTH = math.pi / 3
+
+
+def _tick(policy, s, t, yaw, p=GRASP, width=0.030, q7=0.0, nut=NUT):
+    return policy.next_state(s, t, _X_WC(yaw, p), nut, width, q7)
+
+
+def _gripper(policy, s):
+    ctx = policy.CreateDefaultContext()
+    ctx.SetDiscreteState(s)
+    return policy.GetOutputPort("gripper_command").Eval(ctx).copy()
+
+
+def _same_sixth(a, b):
+    """a and b equal modulo 60 degrees (the hex's symmetry)."""
+    r = (a - b) / SIXTH
+    return abs(r - round(r)) < 1e-9
+
+
+def test_the_phases_that_hold_take_the_measured_yaw_as_their_target():
+    policy = ScrewPolicy()
+    yaw = 0.3                             # 0.01 rad short of the target 0.31: within 2 deg
+    # APPROACH -> DESCEND keeps the grasp yaw it aimed at
+    s = _tick(policy, _state(PHASE=sp.APPROACH, TARGET_YAW=0.31, YAW=yaw), 1.0, yaw,
+              p=(0.5, 0.0, GRASP[2] + 0.03), width=0.042)
+    assert s[sp._PHASE] == sp.DESCEND and s[sp._TARGET_YAW] == 0.31
+    # DESCEND -> CLOSE holds the yaw where the hand is: the action turns it by nothing
+    s = _tick(policy, _state(PHASE=sp.DESCEND, TARGET_YAW=0.31, YAW=yaw), 1.0, yaw)
+    assert s[sp._PHASE] == sp.CLOSE
+    assert s[sp._TARGET_YAW] == pytest.approx(yaw, abs=1e-12)
+    assert policy.action(s, _X_WC(yaw, GRASP), NUT)[5] == pytest.approx(0.0, abs=1e-12)
+    # TURN_BACK -> CLOSE (reached the next grasp yaw within 2 degrees)
+    s = _tick(policy, _state(PHASE=sp.TURN_BACK, TARGET_YAW=0.31, YAW=yaw, HX=0.5,
+                             HZ=0.04), 1.0, yaw)
+    assert s[sp._PHASE] == sp.CLOSE
+    assert s[sp._TARGET_YAW] == pytest.approx(yaw, abs=1e-12)
+    # CLOSE -> OPEN, closed past the nut (20 mm < 23 mm) or on its corners for 3 s (34 mm)
+    for width, t in ((0.020, 0.2), (0.034, 3.5)):
+        s = _tick(policy, _state(PHASE=sp.CLOSE, TARGET_YAW=0.31, YAW=yaw), t, yaw,
+                  width=width)
+        assert s[sp._PHASE] == sp.OPEN
+        assert s[sp._TARGET_YAW] == pytest.approx(yaw, abs=1e-12)
+    # TURN -> OPEN: a chunk to -1.0 rad arrived at -0.99 rad; held there, not at -1.0
+    s = _tick(policy, _state(PHASE=TURN, TARGET_YAW=-1.0, TURN_START=0.0, YAW=-0.99,
+                             PROGRESS_YAW=-0.99, PROGRESS_T=0.9), 1.0, -0.99)
+    assert s[sp._PHASE] == OPEN
+    assert s[sp._TARGET_YAW] == pytest.approx(-0.99, abs=1e-12)
+
+
+def test_the_first_aim_counts_joint_7s_share_of_the_turn_still_to_go():
+    # target 0.4 turn from yaw 0, q7 0, the nut's flat normal at -30 degrees: the first
+    # flat grasp is yaw 0 (q7 0); the lowest q7 at or above -2.7973 is two sixths on, yaw
+    # 120 degrees (q7 -2.0944). Still to go: 0.4 x 2 pi + 0.35 margin = 2.8633 rad, of which
+    # joint 7 makes 0.82: 2.3479 rad. From q7 -2.0944 that leaves 2.7973 - 2.3479 + 2.0944
+    # = 2.5438 rad below q7_high: two whole sixths back, yaw 0 (joint 7 making it all,
+    # 2.8633 rad, would leave 1.937 rad: one sixth back, yaw 60 degrees)
+    policy = ScrewPolicy(target_turns=0.4)
+    s = _tick(policy, _state(), 0.001, 0.0, q7=0.0, nut=np.array([0.5, 0.0, 0.026, -SIXTH / 2]))
+    assert s[sp._PHASE] == sp.APPROACH
+    assert s[sp._TARGET_YAW] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_close_phase_at_each_of_its_bounds():
+    policy = ScrewPolicy()
+    close = _state(PHASE=sp.CLOSE, T0=0.0, YAW=0.3)
+    # the squeeze ends at close_time itself (0.12 s after the close began)
+    assert _tick(policy, close, 0.119, 0.3)[sp._PHASE] == sp.CLOSE
+    assert _tick(policy, close, 0.12, 0.3)[sp._PHASE] == TURN
+    # closed past the nut below 30 - 7 = 23 mm: 23 mm itself holds it and turns
+    assert _tick(policy, close, 0.12, 0.3, width=0.030 - 0.007)[sp._PHASE] == TURN
+    assert _tick(policy, close, 0.12, 0.3, width=0.0229)[sp._PHASE] == OPEN
+    # held at most 30 + 2 mm apart: 32 mm turns, wider waits on the corners until 3 s
+    assert _tick(policy, close, 0.12, 0.3, width=0.030 + 0.002)[sp._PHASE] == TURN
+    assert _tick(policy, close, 0.12, 0.3, width=0.0321)[sp._PHASE] == sp.CLOSE
+    assert _tick(policy, close, 2.999, 0.3, width=0.034)[sp._PHASE] == sp.CLOSE
+    assert _tick(policy, close, 3.0, 0.3, width=0.034)[sp._PHASE] == OPEN
+
+
+def test_a_grasp_measures_the_nut_yaw_flat_from_the_straddle_width_up():
+    # nut estimate 0.2 rad, hand at 0.3 rad: pads flat (28 mm and more) measure the nut's
+    # flat normal at the hand's yaw less 30 degrees; straddling (below 28 mm) at the hand's
+    # yaw; each modulo 60 degrees, whatever correction the estimate carried before
+    policy = ScrewPolicy()
+    for correction in (0.0, 0.1):
+        close = _state(PHASE=sp.CLOSE, T0=0.0, YAW=0.3, YAW_CORRECTION=correction)
+        for width, measured in ((0.030, 0.3 - SIXTH / 2), (0.028, 0.3 - SIXTH / 2),
+                                (0.0279, 0.3)):
+            s = _tick(policy, close, 0.12, 0.3, width=width)
+            assert s[sp._PHASE] == TURN
+            assert _same_sixth(policy.nut_yaw(s, NUT), measured), (correction, width)
+
+
+def test_closing_on_the_corners_moves_the_estimate_30_degrees_on():
+    # the estimate 0.2 rad corrected by 0.1 rad before: 0.3 rad + 30 degrees after
+    policy = ScrewPolicy()
+    s = _tick(policy, _state(PHASE=sp.CLOSE, T0=0.0, YAW=0.3, YAW_CORRECTION=0.1), 3.0, 0.3,
+              width=0.034)
+    assert s[sp._PHASE] == OPEN
+    assert _same_sixth(policy.nut_yaw(s, NUT), 0.3 + SIXTH / 2)
+    assert not _same_sixth(policy.nut_yaw(s, NUT), 0.2 + SIXTH / 2)
+
+
+def test_the_open_phase_at_each_of_its_bounds():
+    policy = ScrewPolicy()
+    # closed for release_time (0.1 s) after the turn, then the fingers open
+    releasing = _state(PHASE=OPEN, T0=0.0, RELEASING=1.0, YAW=0.0, NEXT=sp._NEXT_TURN_BACK)
+    np.testing.assert_array_equal(_gripper(policy, releasing), [0.0, 40.0])
+    s = _tick(policy, releasing, 0.099, 0.0)
+    np.testing.assert_array_equal(_gripper(policy, s), [0.0, 40.0])
+    s = _tick(policy, releasing, 0.1, 0.0)
+    np.testing.assert_array_equal(_gripper(policy, s), [0.042, 20.0])
+    # open (42 mm) for open_time (0.05 s): the turn back, the third regrasp
+    opening = _state(PHASE=OPEN, T0=0.0, YAW=0.0, NEXT=sp._NEXT_TURN_BACK, REGRASPS=2)
+    assert _tick(policy, opening, 0.049, 0.0, width=0.042)[sp._PHASE] == OPEN
+    s = _tick(policy, opening, 0.05, 0.0, width=0.042)
+    assert s[sp._PHASE] == sp.TURN_BACK
+    np.testing.assert_allclose(_counts(policy, s, 0.0), [0.0, 3, 0])
+
+
+def test_a_release_short_of_the_target_by_exactly_the_final_fraction_retreats():
+    # target 1 turn, yaw tolerance 0.15625 rad: the final fraction 0.2 of it is 1/32 rad.
+    # Released exactly 1/32 rad short (2 pi - 1/32 turned; the hand at yaw 0 turned
+    # nothing more): not more than the fraction short, so the retreat stands
+    policy = ScrewPolicy(target_turns=1.0, yaw_tolerance=0.15625)
+    s = _state(PHASE=OPEN, T0=0.0, RELEASING=1.0, YAW=0.0, TURN_START=0.0,
+               TURNED=2 * math.pi - 0.03125, NEXT=sp._NEXT_RETREAT)
+    s = _tick(policy, s, 0.1, 0.0)
+    assert s[sp._TURNED] == 2 * math.pi - 0.03125
+    s = _tick(policy, s, 0.2, 0.0, width=0.042)
+    assert s[sp._PHASE] == sp.RETREAT
+    # 1/16 rad short: a regrasp for the rest
+    s = _state(PHASE=OPEN, T0=0.0, RELEASING=1.0, YAW=0.0, TURN_START=0.0,
+               TURNED=2 * math.pi - 0.0625, NEXT=sp._NEXT_RETREAT)
+    s = _tick(policy, _tick(policy, s, 0.1, 0.0), 0.2, 0.0, width=0.042)
+    assert s[sp._PHASE] == sp.TURN_BACK
+
+
+def test_the_retreat_ends_on_its_timeout_itself():
+    policy = ScrewPolicy()
+    s = _state(PHASE=sp.RETREAT, T0=0.0, HX=0.5, HZ=GRASP[2], YAW=0.0)
+    assert _tick(policy, s, 2.999, 0.0)[sp._PHASE] == sp.RETREAT     # not lifted yet
+    assert _tick(policy, s, 3.0, 0.0)[sp._PHASE] == sp.DONE
+
+
+def _turning(**entries):
+    """A TURN chunk begun at yaw 0 toward -3 rad, last progress at t = 0 at yaw 0."""
+    return _state(**{**dict(PHASE=TURN, TURN_START=0.0, TARGET_YAW=-3.0, YAW=0.0,
+                            PROGRESS_YAW=0.0, PROGRESS_T=0.0), **entries})
+
+
+def test_a_turn_stalls_only_after_more_than_the_stall_time():
+    policy = ScrewPolicy()
+    assert _tick(policy, _turning(), 0.3, 0.0)[sp._PHASE] == TURN     # 0.3 s: not yet
+    assert _tick(policy, _turning(), 0.301, 0.0)[sp._PHASE] == OPEN
+
+
+def test_a_turn_slips_only_past_the_flats_and_the_slip_width():
+    policy = ScrewPolicy(seat_top_z=0.016)      # the seat 4 turns down: a slip, not the seat
+    assert _tick(policy, _turning(), 0.1, 0.0, width=0.030 + 0.002)[sp._PHASE] == TURN
+    s = _tick(policy, _turning(SLIPS=2), 0.1, 0.0, width=0.0321)
+    assert s[sp._PHASE] == OPEN and s[sp._NEXT] == sp._NEXT_TURN_BACK
+    np.testing.assert_allclose(_counts(policy, s, 0.0), [0.0, 0, 3])     # the third slip
+
+
+def test_a_chunk_arrives_within_the_yaw_tolerance_and_adds_to_the_turns_done():
+    policy = ScrewPolicy()
+    # one turn done before; the chunk toward -1.0 rad stops 1 degree short, at -0.98255
+    # rad (within the 2 degrees): 1 turn + 0.98255 rad done
+    yaw = -1.0 + math.radians(1)
+    s = _tick(policy, _turning(TARGET_YAW=-1.0, TURNED=2 * math.pi, YAW=yaw), 0.1, yaw)
+    assert s[sp._PHASE] == OPEN
+    assert s[sp._TURNED] == pytest.approx(2 * math.pi + 1.0 - math.radians(1), abs=1e-12)
+    np.testing.assert_allclose(_counts(policy, s, yaw),
+                               [1 + (1.0 - math.radians(1)) / (2 * math.pi), 0, 0], atol=1e-12)
+
+
+def test_a_chunk_short_of_a_target_regrasps_and_only_the_last_one_aims_past_its_end():
+    # target 2 turns: a 3 rad chunk from nothing done is not the last; it turns back after
+    policy = ScrewPolicy(target_turns=2.0)
+    s = _tick(policy, _turning(), 0.1, -3.0)
+    assert s[sp._PHASE] == OPEN and s[sp._NEXT] == sp._NEXT_TURN_BACK
+    # target 1 turn: a 5.5 rad chunk is not the last (no lead), a 2 pi one is (2 deg lead)
+    policy = ScrewPolicy(target_turns=1.0)
+    _, yaw_target = policy.target(_turning(TARGET_YAW=-5.5), NUT, 0.0)
+    assert yaw_target == -5.5
+    _, yaw_target = policy.target(_turning(TARGET_YAW=-2 * math.pi), NUT, 0.0)
+    assert yaw_target == pytest.approx(-2 * math.pi - math.radians(2), abs=1e-12)
+
+
+@pytest.mark.parametrize("release_time, gripper", [(0.0, [0.042, 20.0]), (0.1, [0.0, 40.0])])
+def test_without_a_release_time_the_fingers_open_as_the_turn_ends(release_time, gripper):
+    policy = ScrewPolicy(release_time=release_time)
+    s = _tick(policy, _turning(), 0.1, -3.0)
+    assert s[sp._PHASE] == OPEN
+    np.testing.assert_array_equal(_gripper(policy, s), gripper)
