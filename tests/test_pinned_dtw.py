@@ -333,3 +333,41 @@ def test_kneighbors_names_the_training_series_it_refuses():
             [A], [B, np.ones((3, 2))], 1)
     _raises("train[0]: contains NaN or infinite values", dtw.kneighbors, [A], [[[np.nan]]], 1)
     _raises("train: no series", dtw.kneighbors, [A], [], 1)
+
+
+@pytest.mark.parametrize("fn", [dtw.knn_search, dtw.knn_bruteforce])
+def test_the_knn_entries_check_k_themselves(fn):
+    # k at least 1, an integer, named "k" (the kernels would index best_d[k - 1])
+    _raises("k = 0: must be in [1, None]", _knn, fn, k=0)
+    _raises("k = -1: must be in [1, None]", _knn, fn, k=-1, oi=np.zeros((1, 1), np.int64),
+            od=np.zeros((1, 1)))
+    _raises("k: 1.0 is not an integer", _knn, fn, k=1.0, oi=np.zeros((1, 1), np.int64),
+            od=np.zeros((1, 1)))
+    oi, od = _knn(fn, k=np.int32(1))                 # a numpy integer is taken
+    np.testing.assert_array_equal(oi, [[0]])
+    np.testing.assert_array_equal(od, [[0.0]])
+
+
+@pytest.mark.parametrize("fn", [dtw.knn_search, dtw.knn_bruteforce])
+def test_excluding_the_first_training_series_leaves_one_fewer(fn):
+    # index 0 excluded is an exclusion like any other (-1 is "none")
+    _raises("k = 3: only 2 training series to choose from", _knn, fn, k=3, excl=np.array([0]))
+
+
+def test_a_float32_series_is_taken_at_float64_precision():
+    # a = 1 + 2^-23 and b = 2^-24, both exact in float32: (a - b)^2 = (1 + 2^-24)^2
+    # = 1 + 2^-23 + 2^-48, exact in float64; in float32 a - b would round (to even) to 1
+    a = np.array([[1.0 + 2.0 ** -23]], np.float32)
+    b = np.array([[2.0 ** -24]], np.float32)
+    assert dtw.dtw_sq(a, b) == 1.0 + 2.0 ** -23 + 2.0 ** -48
+
+
+def test_the_offsets_allow_one_frame_series_and_refuse_decreasing_unsigned_ones():
+    # B and the one-frame (5): against A, 4 on the diagonal (above) and, one column,
+    # (0 - 5)^2 + (0 - 5)^2 + (2 - 5)^2 = 59
+    np.testing.assert_array_equal(
+        dtw.dtw_matrix(A, np.array([0, 3]), np.vstack([B, [[5.0]]]), np.array([0, 3, 4]), 0.0),
+        [[4.0, 59.0]])
+    # unsigned offsets that decrease (6 then 3) are refused as signed ones are
+    _raises("B offsets: must start at 0, increase by at least 1 and end at 9", dtw.dtw_matrix,
+            A, np.array([0, 3]), np.vstack([A, B, A]), np.array([0, 6, 3, 9], np.uint64), 0.0)
