@@ -18,7 +18,8 @@ from systems.screw.screw_policy import (APPROACH, CLOSE, DESCEND, DONE, INIT, OP
 #: The tuning the hand derivations below use (the first version's; the shipped
 #: cycle-time tuning's aiming, seat zone and q7 share are tested on their own).
 HAND = dict(open_width=0.05, turn_chunk=math.radians(240), close_time=0.3, open_time=0.2,
-            stall_time=1.0, release_time=0.4, aim_margin=None, seat_zone=0.0, q7_share=1.0)
+            stall_time=1.0, release_time=0.4, aim_margin=None, seat_zone=0.0, q7_share=1.0,
+            touch_time=0.0)
 
 
 def ScrewPolicy(**kwargs):
@@ -445,3 +446,53 @@ def test_near_the_seat_a_step_turns_at_most_the_seat_step():
     # 0.3 rad left: inside the zone, one step turns 3 degrees at most.
     a = d.action(grasp, YAW_1 - (math.pi - 0.3))
     np.testing.assert_allclose(a[5], -math.pi / 60, atol=1e-12)
+
+
+def _gripper_at(policy, s, t):
+    """The gripper command (width m, force N) of state ``s`` at time ``t`` (s)."""
+    c = policy.CreateDefaultContext()
+    c.SetDiscreteState(s)
+    c.SetTime(t)
+    return list(policy.GetOutputPort("gripper_command").Eval(c))
+
+
+def test_a_grasp_touches_the_flats_before_the_squeeze():
+    # touch_time 0.05 s, touch_gap 1 mm: CLOSE entered at t0 commands 30 - 1 =
+    # 29 mm at the grasp force (40 N) up to t0 + 0.05 s, then 0 (the squeeze);
+    # the turn keeps squeezing; the close time still counts from t0.
+    d = Driver(ScrewPolicy(touch_time=0.05, touch_gap=0.001))
+    above, grasp = np.array([0.5, 0.0, GRASP_Z + 0.03]), np.array([0.5, 0.0, GRASP_Z])
+    d.tick([0.4, 0.1, 0.2], 0.0, 0.05, 0.0)
+    d.tick(above, YAW_1, 0.05, -YAW_1)
+    assert d.tick(grasp, YAW_1, 0.05, -YAW_1) == CLOSE
+    t0 = d.t
+    for dt, width in ((0.0, 0.029), (0.049, 0.029), (0.05, 0.0), (0.2, 0.0)):
+        np.testing.assert_allclose(_gripper_at(d.policy, d.s, t0 + dt), [width, 40.0], atol=1e-12)
+    assert d.tick(grasp, YAW_1, 0.0301, -YAW_1, dt=0.29) == CLOSE         # 0.29 s < close_time
+    assert d.tick(grasp, YAW_1, 0.0301, -YAW_1, dt=0.011) == TURN
+    assert _gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
+
+
+def test_without_touch_the_squeeze_starts_at_once():
+    d = Driver(ScrewPolicy(touch_time=0.0))
+    d.tick([0.4, 0.1, 0.2], 0.0, 0.05, 0.0)
+    d.tick(np.array([0.5, 0.0, GRASP_Z + 0.03]), YAW_1, 0.05, -YAW_1)
+    assert d.tick(np.array([0.5, 0.0, GRASP_Z]), YAW_1, 0.05, -YAW_1) == CLOSE
+    assert _gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
+
+
+def test_the_shipped_tuning_touches_within_the_close_time():
+    from systems.screw.screw_policy import ScrewTuning
+    t = ScrewTuning()
+    assert 0 < t.touch_time < t.close_time and 0 < t.touch_gap < 0.002
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(touch_time=0.3), "below close_time"),        # HAND's close_time is 0.3 s
+    (dict(touch_time=-0.01), "touch_time"),
+    (dict(touch_gap=0.0), "touch_gap"),
+    (dict(touch_gap=0.03), "touch_gap"),                # the whole 30 mm across flats
+])
+def test_touch_settings_are_checked(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        ScrewPolicy(**kwargs)

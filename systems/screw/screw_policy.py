@@ -6,7 +6,10 @@ Phases (output ``phase``):
   APPROACH   fingers open, C (fingertip centre) ``approach_height`` above the
              grasp point, yawed so that the fingers face two opposite flats.
   DESCEND    down to the grasp point (``grasp_depth`` below the nut's top).
-  CLOSE      squeeze with ``grasp_force``; after ``close_time``, if the fingers
+  CLOSE      first ``touch_time`` closing to just inside the flats (``across_flats``
+             - ``touch_gap``: the pads land on the flats at about 0.1 m/s),
+             then squeeze with ``grasp_force``; after ``close_time`` (from the
+             phase's start), if the fingers
              hold the nut (width at most ``across_flats`` + ``slip_width``:
              pads on two flats, about 30 mm, or each pad straddling a corner
              between its contact points, about 26 mm, below
@@ -182,7 +185,8 @@ class ScrewTuning:
     share of the yaw (below). The times are the cycle-time tuning of issue 24
     (docs/throughput.md); the first version's (docs/screw.md) were open width
     0.05 m, a 240-degree chunk, close 0.3 s, open 0.2 s, stall 1.0 s, release
-    0.4 s, every regrasp back to the lowest joint 7, no seat zone, q7 share 1."""
+    0.4 s, every regrasp back to the lowest joint 7, no seat zone, q7 share 1,
+    no touch before the squeeze (issue 23 added it: ``touch_time``)."""
     grasp_depth: float = 0.00725
     approach_height: float = 0.03
     # 4 mm beyond the corners (34.6 mm): the least opening that clears them.
@@ -222,6 +226,17 @@ class ScrewTuning:
     #: a turn at its budget either way. 1: joint 7 alone (conservative).
     q7_share: float = 0.82
     seat_step: float = 0.17453292519943295         # 10 degrees
+    #: A grasp's first ``touch_time`` (s) of CLOSE commands the width
+    #: ``across_flats - touch_gap`` (m) instead of 0, so that the pads settle on
+    #: the flats before the squeeze: commanded to 0 from the open 42 mm, the
+    #: fingers' PD struck the flats at 3.3 mm a tick (3 m/s; the real hand
+    #: closes at 0.1 m/s at most) and where the point contacts caught them
+    #: (on the flat, or 2.9 mm inside its collision box, read as "straddling a
+    #: corner") turned on 0.1 mm of the arm's pose: the LCM rehearsal and the
+    #: simulation then took different regrasps (docs/hardware.md). Touching,
+    #: the pads land at 0.1 mm a tick (0.1 m/s) and settle within 15 ms; 0: off.
+    touch_time: float = 0.03
+    touch_gap: float = 0.0005
 
 
 class ScrewPolicy(LeafSystem):
@@ -278,6 +293,13 @@ class ScrewPolicy(LeafSystem):
                              "less its margins")
         if target_turns is not None and not target_turns > 0:
             raise ValueError(f"ScrewPolicy: target_turns = {target_turns}: must be positive")
+        if not (t.touch_time >= 0 and 0 < t.touch_gap < across_flats):
+            raise ValueError(f"ScrewPolicy: touch_time = {t.touch_time}, touch_gap = {t.touch_gap}: "
+                             "must be >= 0 (s) and in (0, across_flats) (m)")
+        if t.touch_time >= t.close_time:
+            raise ValueError(f"ScrewPolicy: touch_time = {t.touch_time}: must be below close_time "
+                             f"({t.close_time} s), which it is part of")
+        self._touch_time, self._touch_width = t.touch_time, across_flats - t.touch_gap
         self._flats, self._pitch, self._depth = across_flats, pitch, grasp_depth
         self._above, self._open_width = approach_height, open_width
         self._force, self._open_force = grasp_force, open_force
@@ -304,7 +326,7 @@ class ScrewPolicy(LeafSystem):
             "action", 6, self._CalcAction,
             prerequisites_of_calc=ticket | {self._X_WC.ticket(), self._nut.ticket()})
         self.DeclareVectorOutputPort("gripper_command", 2, self._CalcGripper,
-                                     prerequisites_of_calc=ticket)
+                                     prerequisites_of_calc=ticket | {self.time_ticket()})
         self.DeclareVectorOutputPort(
             "phase", 1, lambda c, out: out.SetFromVector([self._s(c)[_PHASE]]),
             prerequisites_of_calc=ticket)
@@ -385,10 +407,17 @@ class ScrewPolicy(LeafSystem):
         output.SetFromVector(self.action(self._s(context), self._X_WC.Eval(context),
                                          self._nut.Eval(context)))
 
+    def gripper_command(self, s, t: float) -> list:
+        """(target width m, force N) at time ``t`` (s) in state ``s``."""
+        phase = int(s[_PHASE])
+        if phase == CLOSE and self._touch_time > 0 and t - s[_T0] < self._touch_time - 1e-9:
+            return [self._touch_width, self._force]                    # touch the flats
+        if phase in (CLOSE, TURN) or (phase == OPEN and s[_RELEASING]):
+            return [0.0, self._force]
+        return [self._open_width, self._open_force]
+
     def _CalcGripper(self, context, output: BasicVector):
-        s = self._s(context)
-        closed = int(s[_PHASE]) in (CLOSE, TURN) or (int(s[_PHASE]) == OPEN and s[_RELEASING])
-        output.SetFromVector([0.0, self._force] if closed else [self._open_width, self._open_force])
+        output.SetFromVector(self.gripper_command(self._s(context), context.get_time()))
 
     def _CalcCounts(self, context, output: BasicVector):
         s = self._s(context)
