@@ -99,3 +99,38 @@ def test_each_step_starts_from_the_measured_pose(runs):
     assert gaps[:, 1].max() <= 0.005, gaps[:, 1].max()
     assert ScrewConfig().scenario.substepper.continue_threshold == 0.0
     assert load_task_config("screw").scenario.substepper.continue_threshold == 0.0
+
+
+def test_the_pads_land_on_the_flats_softly():
+    # The first grasp, aimed at two flats (no estimate error): with the touch
+    # (ScrewTuning.touch_time) each pad stops on its flat, 15 mm from the axis
+    # (30 mm across flats / 2) less the contact's give under the ~30 N squeeze
+    # (4 points a pad, 1e5 and 1e6 N/m in series: 0.08 mm), and lands slowly:
+    # the fingers' PD (k 2000 N/m, d 10 N s/m, 15 g: omega = 365 rad/s, zeta
+    # 0.91) approaching the touch target 14.75 mm from rest moves at most
+    # omega x (distance left) per second, 0.27 mm a tick at 0.75 mm from it
+    # (q = 15.5 mm). Commanded to 0 at once the pads struck at 3.3 mm a tick,
+    # and on seed 0 of the shipped scene stopped 2.9 mm inside the flat's box.
+    from systems.screw.screw_policy import TURN
+    config = dataclasses.replace(_config(), pose_error=0.0, yaw_error=0.0)
+    episode = TaskEpisode("screw", config)
+    station, policy = episode.task.stack.station, episode.task.policy
+    trace = []
+
+    def monitor(root):
+        q = station.plant.GetPositions(station.plant.GetMyContextFromRoot(root), station.panda)
+        trace.append((policy.phase(policy.GetMyContextFromRoot(root)), q[7], q[8]))
+    episode.simulator.set_monitor(monitor)
+    episode.reset(3)
+    pc = policy.GetMyContextFromRoot(episode.context)
+    while policy.phase(pc) != TURN:
+        episode.step()
+        assert episode.steps < 30
+    phase, left, right = (np.array(v) for v in zip(*trace))
+    from systems.screw.screw_policy import CLOSE
+    close = np.flatnonzero(phase == CLOSE)
+    for q in (left[close[0]:close[-1] + 2], right[close[0]:close[-1] + 2]):
+        assert q.min() > 0.0146, q.min()                     # on the flat, not inside it
+        assert abs(q[-1] - 0.015) < 0.0003, q[-1]
+        near = q[:-1] < 0.0155
+        assert np.all(q[:-1][near] - q[1:][near] < 0.0003), (q[:-1] - q[1:])[near].max()

@@ -2,6 +2,7 @@
 
     PYTHONPATH=. nice -n 10 python tools/rehearsal_study.py peg_in_hole 0,1
     PYTHONPATH=. nice -n 10 python tools/rehearsal_study.py pick_and_place 0 --ticks-per-substep 2
+    PYTHONPATH=. nice -n 19 python tools/rehearsal_study.py screw 0 --phases
 
 prints diagrams.rehearsal.CompareRehearsal's records as JSON; a third mode,
 ``--controller-only``, times the controller side alone over memq:// (the
@@ -68,6 +69,9 @@ def main():
     p.add_argument("seeds", nargs="?", default="0", help="comma-separated seeds")
     p.add_argument("--ticks-per-substep", type=int, default=None)
     p.add_argument("--controller-only", action="store_true")
+    p.add_argument("--phases", action="store_true",
+                   help="also each run's policy phases: [phase, first tick, ticks, finger "
+                        "width the policy read at the phase's last tick (m)]")
     args = p.parse_args()
     if args.controller_only:
         print(json.dumps(controller_only(args.task)))
@@ -81,7 +85,7 @@ def main():
             s, substepper=dataclasses.replace(s.substepper,
                                               ticks_per_substep=args.ticks_per_substep)))
     print(json.dumps(CompareRehearsal(args.task, [int(v) for v in args.seeds.split(",")],
-                                      config), indent=1))
+                                      config, phases=args.phases), indent=1))
 
 
 if __name__ == "__main__":
