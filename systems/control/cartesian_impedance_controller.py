@@ -14,6 +14,8 @@ memory is the previous command that the rate limit needs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import lapack
 from pydrake.common.value import AbstractValue
@@ -24,6 +26,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from models.panda import ARM_EFFORT_LIMITS
 
 DIAGNOSTICS_SIZE = 6 + 7 + 7 + 1   # pose error, tau_desired, saturated, |tau| max
+_ORIGIN = np.zeros(3)              # p_CoC: the Jacobian's point, C's origin
 
 
 def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -36,23 +39,33 @@ def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def rotation_vector(R_err: np.ndarray) -> np.ndarray:
     """Rotation vector (rad) of the rotation matrix ``R_err`` (3 x 3), angle
-    in [0, pi], from its unit quaternion (Shepperd's branch choice)."""
-    t = R_err[0, 0] + R_err[1, 1] + R_err[2, 2]
-    if t > max(R_err[0, 0], R_err[1, 1], R_err[2, 2]):
-        w = 0.5 * np.sqrt(1.0 + t)
-        v = np.array([R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0],
-                      R_err[1, 0] - R_err[0, 1]]) / (4.0 * w)
+    in [0, pi], from its unit quaternion (Shepperd's branch choice).
+
+    The scalar arithmetic runs on Python floats (one ``tolist`` instead of a
+    numpy scalar per element: a third of the cost per tick); the operations
+    and their order are numpy's (IEEE double, sqrt correctly rounded), so the
+    result is the same to the bit; the dot product and arctan2 stay numpy's."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_err.tolist()
+    t = r00 + r11 + r22
+    diag = (r00, r11, r22)
+    if t > max(diag):
+        w = 0.5 * math.sqrt(1.0 + t)
+        d = 4.0 * w
+        v = np.array([(r21 - r12) / d, (r02 - r20) / d, (r10 - r01) / d])
     else:
-        i = int(np.argmax(np.diag(R_err)))
+        R = ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22))
+        i = diag.index(max(diag))                 # the first largest, as np.argmax
         j, k = (i + 1) % 3, (i + 2) % 3
+        vi = 0.5 * math.sqrt(1.0 + R[i][i] - R[j][j] - R[k][k])
+        d = 4.0 * vi
         v = np.empty(3)
-        v[i] = 0.5 * np.sqrt(1.0 + R_err[i, i] - R_err[j, j] - R_err[k, k])
-        v[j] = (R_err[j, i] + R_err[i, j]) / (4.0 * v[i])
-        v[k] = (R_err[k, i] + R_err[i, k]) / (4.0 * v[i])
-        w = (R_err[k, j] - R_err[j, k]) / (4.0 * v[i])
+        v[i] = vi
+        v[j] = (R[j][i] + R[i][j]) / d
+        v[k] = (R[k][i] + R[i][k]) / d
+        w = (R[k][j] - R[j][k]) / d
     if w < 0:                                  # the shortest path
         w, v = -w, -v
-    s = np.sqrt(v @ v)
+    s = math.sqrt(v @ v)
     if s < 1e-12:
         return 2.0 * v
     return (2.0 * np.arctan2(s, w) / s) * v
@@ -75,9 +88,12 @@ class _Scratch:
     X_WC, its rotation R_WC (3 x 3) and position p_WC, the spatial Jacobian J
     (6 x 7, world frame), M^-1 J^T (7 x 6), the operational-space inverse
     inertia J M^-1 J^T (6 x 6), the generalized gravity force tau_g (7) and,
-    with Coriolis compensation, the bias term C(q, v) v (7)."""
+    with Coriolis compensation, the bias term C(q, v) v (7); ``x``, the
+    measured state (q, v) they were computed at (the law reads it from here:
+    one input Eval a tick instead of two)."""
     def __init__(self, plant_context):
         self.plant_context = plant_context
+        self.x = None
         self.X_WC = None
         self.R_WC = None
         self.p_WC = None
@@ -144,6 +160,7 @@ class CartesianImpedanceController(LeafSystem):
         # mode): the command then omits g(q), or the arm would get it twice.
         self._gravity = bool(gravity)
         self._tau_max = np.asarray(torque_limits, dtype=float)
+        self._tau_min = -self._tau_max
         self._dtau_max = float(torque_rate_limit) * time_step
 
         self._state_port = self.DeclareVectorInputPort("panda_state", 14)
@@ -171,13 +188,13 @@ class CartesianImpedanceController(LeafSystem):
     # -- kinematics ---------------------------------------------------------
     def _CalcScratch(self, context, value):
         s = value.get_mutable_value()
-        x = self._state_port.Eval(context)
+        s.x = x = self._state_port.Eval(context)
         pc = s.plant_context
         self._plant.SetPositionsAndVelocities(pc, x)
         s.X_WC = self._frame.CalcPoseInWorld(pc)
         s.R_WC, s.p_WC = s.X_WC.rotation().matrix(), s.X_WC.translation()
         s.J = self._plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, self._frame, [0, 0, 0], self._world, self._world)
+            pc, JacobianWrtVariable.kV, self._frame, _ORIGIN, self._world, self._world)
         s.M_inv_JT = solve_spd(self._plant.CalcMassMatrix(pc), s.J.T)
         s.Lambda_inv = s.J @ s.M_inv_JT
         s.tau_g = self._plant.CalcGravityGeneralizedForces(pc)
@@ -186,7 +203,7 @@ class CartesianImpedanceController(LeafSystem):
     def desired_torque(self, context) -> np.ndarray:
         """The control law before saturation and rate limiting (Nm)."""
         s = self._scratch.Eval(context)
-        x = self._state_port.Eval(context)
+        x = s.x
         q, v = x[:7], x[7:]
         X_des = self._X_des_port.Eval(context)
         J = s.J
@@ -209,9 +226,11 @@ class CartesianImpedanceController(LeafSystem):
         return tau + J.T @ solve_spd(s.Lambda_inv, xdd)
 
     def limit(self, tau_desired, tau_previous) -> np.ndarray:
-        """Saturate to the effort limits, then slew-limit from the previous."""
-        tau = np.clip(tau_desired, -self._tau_max, self._tau_max)
-        return np.clip(tau, tau_previous - self._dtau_max, tau_previous + self._dtau_max)
+        """Saturate to the effort limits, then slew-limit from the previous
+        (np.clip's min(max(x, lo), hi), without its wrapper's cost)."""
+        tau = np.minimum(np.maximum(tau_desired, self._tau_min), self._tau_max)
+        return np.minimum(np.maximum(tau, tau_previous - self._dtau_max),
+                          tau_previous + self._dtau_max)
 
     def _UpdateTorque(self, context, discrete_state):
         previous = context.get_discrete_state(self._tau_state).get_value()

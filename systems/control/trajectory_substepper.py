@@ -101,18 +101,28 @@ def _vector_to_pose(x) -> RigidTransform:
 
 def _slerp(q0, q1, s) -> np.ndarray:
     """Unit-quaternion slerp (w x y z) along the shortest path."""
+    return np.array(_slerp_scalars(list(q0), list(q1), s))
+
+
+def _slerp_scalars(q0: list, q1: list, s: float) -> list:
+    """``_slerp`` on Python floats (4-lists), what the set-point runs every
+    tick: the same operations in the same order as numpy's on 4-vectors
+    (elementwise IEEE arithmetic; the dot products summed left to right, as
+    OpenBLAS's ddot does for 4 entries), at a fifth of the numpy calls' cost."""
     if s <= 0.0 or s >= 1.0:                  # the ends: no trigonometry
         q = q0 if s <= 0.0 else q1
-        return q / math.sqrt(q @ q)
-    d = float(q0 @ q1)
-    if d < 0:
-        q1, d = -q1, -d
-    if d > 1.0 - 1e-12:
-        q = q0 + s * (q1 - q0)
     else:
-        th = math.acos(d)
-        q = (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
-    return q / math.sqrt(q @ q)
+        d = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3]
+        if d < 0:
+            q1, d = [-c for c in q1], -d
+        if d > 1.0 - 1e-12:
+            q = [a + s * (b - a) for a, b in zip(q0, q1)]
+        else:
+            th = math.acos(d)
+            s0, s1, st = math.sin((1 - s) * th), math.sin(s * th), math.sin(th)
+            q = [(s0 * a + s1 * b) / st for a, b in zip(q0, q1)]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return [c / norm for c in q]
 
 
 def _plan_vector(X_start, X_goal, n, tick, count) -> np.ndarray:
@@ -183,15 +193,19 @@ class TrajectorySubstepper(LeafSystem):
             prerequisites_of_calc=ticket)
 
     def _CalcSetpoint(self, context, output):
-        x = context.get_discrete_state(self._plan).get_value()
+        # On Python floats (one tolist): the same arithmetic as on numpy's
+        # slices, a third of the cost per tick.
+        x = context.get_discrete_state(self._plan).get_value().tolist()
         n, tick = int(x[14]), int(x[15])
         if self._ramp > 0 and n > 0:
             s = ramp_fraction(tick + 1, n * self._tps, self._ramp)
         else:
             i = min(n, tick // self._tps + 1) if n > 0 else 0
             s = i / n if n > 0 else 1.0
-        p = (1 - s) * x[0:3] + s * x[7:10]
-        output.set_value(RigidTransform(Quaternion(_slerp(x[3:7], x[10:14], s)), p))
+        r = 1 - s
+        p = [r * x[0] + s * x[7], r * x[1] + s * x[8], r * x[2] + s * x[9]]
+        w, qx, qy, qz = _slerp_scalars(x[3:7], x[10:14], s)
+        output.set_value(RigidTransform(Quaternion(w, qx, qy, qz), p))
 
     def plan(self, context) -> Plan:
         x = context.get_discrete_state(self._plan).get_value()

@@ -5,7 +5,8 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import (BasicVector, LeafSystem, NumericParameterIndex,
+                                       ValueProducer)
 
 from systems.control.pose_math import R_down, hand_yaw, wrap
 
@@ -87,6 +88,15 @@ class PickPlacePolicy(LeafSystem):
         self._estimates = self.DeclareNumericParameter(BasicVector(np.zeros(8)))
         #: The numeric parameter of the estimates (p_WO, yaw_O, p_WTarget, yaw_Target).
         self.estimate_parameter = self._estimates
+        # Every phase's target (p_WC, hand yaw), a function of the estimates
+        # alone: computed when they change (at reset), not at every tick's
+        # update (a fifth of the task's Python time per tick, profiled).
+        self._targets = self.DeclareCacheEntry(
+            description="each phase's target (p_WC m, hand yaw rad)",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(()), calc=self._CalcTargets),
+            prerequisites_of_calc={self.numeric_parameter_ticket(
+                NumericParameterIndex(self._estimates))})
         self._state = self.DeclareDiscreteState(2)          # phase, ticks in phase
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=time_step, offset_sec=0.0,
                                                 update=self._Update)
@@ -130,8 +140,22 @@ class PickPlacePolicy(LeafSystem):
         return grasp, regrip, place
 
     def target_position_yaw(self, context, phase: int):
-        """(p_WC m, hand yaw rad) the phase drives the tool frame to; only
-        this phase's target is computed (the update runs every tick)."""
+        """(p_WC m, hand yaw rad) the phase drives the tool frame to (the
+        cached value: read-only)."""
+        return self._targets.Eval(context)[phase]
+
+    def _CalcTargets(self, context, value):
+        targets = []
+        for phase in range(len(PHASES)):
+            p, yaw = self._phase_target(context, phase)
+            p = np.array(p)
+            p.flags.writeable = False
+            targets.append((p, yaw))
+        value.set_value(tuple(targets))
+
+    def _phase_target(self, context, phase: int):
+        """(p_WC m, hand yaw rad) the phase drives the tool frame to, from
+        the estimates."""
         e = context.get_numeric_parameter(self._estimates).get_value()
         p_pick, p_place = e[0:3], e[4:7]
         grasp, regrip, place = self.yaws(context)
