@@ -203,7 +203,9 @@ class TrajectorySubstepper(LeafSystem):
             i = min(n, tick // self._tps + 1) if n > 0 else 0
             s = i / n if n > 0 else 1.0
         r = 1 - s
-        p = [r * x[0] + s * x[7], r * x[1] + s * x[8], r * x[2] + s * x[9]]
+        # p as an array: a list sends pybind through RigidTransform's other
+        # overloads first (9 us instead of 4).
+        p = np.array([r * x[0] + s * x[7], r * x[1] + s * x[8], r * x[2] + s * x[9]])
         w, qx, qy, qz = _slerp_scalars(x[3:7], x[10:14], s)
         output.set_value(RigidTransform(Quaternion(w, qx, qy, qz), p))
 

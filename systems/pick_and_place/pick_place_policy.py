@@ -181,7 +181,8 @@ class PickPlacePolicy(LeafSystem):
 
     def reached(self, context, phase: int, X_WC: RigidTransform) -> bool:
         p, yaw = self.target_position_yaw(context, phase)
-        dp = np.linalg.norm(p - X_WC.translation())
+        d = p - X_WC.translation()
+        dp = math.sqrt(d @ d)             # np.linalg.norm's sum, without its wrapper
         dyaw = abs(wrap(yaw - hand_yaw(X_WC.rotation())))
         return bool(dp < self._tol_p and dyaw < self._tol_yaw)
 
@@ -199,9 +200,9 @@ class PickPlacePolicy(LeafSystem):
         return phase
 
     def _Update(self, context, discrete_state):
-        phase, ticks = (int(v) for v in context.get_discrete_state(self._state).get_value())
+        phase, ticks = (int(v) for v in context.get_discrete_state(self._state).get_value().tolist())
         new = self.next_phase(context, phase, ticks)
-        discrete_state.set_value(self._state, [new, 0 if new != phase else ticks + 1])
+        discrete_state.set_value(self._state, np.array([new, 0 if new != phase else ticks + 1], float))
 
     # -- outputs ----------------------------------------------------------
     def _CalcAction(self, context, output):
