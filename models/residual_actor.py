@@ -238,7 +238,7 @@ def load_actor(path, observation=None) -> ResidualActor:
         raise PolicyFileError(f"{path}: action_dims {action_dims!r} is not one of {ACTION_DIMS}")
     if observation is not None:
         want = (observation.size, bool(observation.wrench), bool(observation.tilt),
-                bool(getattr(observation, "search", False)), observation.history)
+                bool(observation.search), observation.history)
         if (size, wrench, tilt, search, history) != want:
             raise PolicyFileError(
                 f"{path}: made for observations of size {size} (wrench {wrench}, tilt {tilt}, "

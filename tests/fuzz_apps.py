@@ -244,6 +244,8 @@ def make_inputs(d: Path) -> Path:
                        "scn_fs_reading": "!PegInHole\npolicy: force_search\nforce_search:\n"
                                          "  reading_cap: 0.0\n",
                        "scn_fs_cone": "!PegInHole\nforce_search:\n  cone: 1.75\n",
+                       "scn_fs_shift": "!PegInHole\nforce_search:\n  probe_shift: -0.002\n",
+                       "scn_touch": "!Screw\npolicy:\n  touch_time: 0.5\n",
                        "scn_peg": "!PegInHole\nhorizon: 3\n",
                        "scn_old_squeeze": "!Screw\ngrasp_force: 30.0\n",
                        "scn_squeeze": "!PegInHole\nscenario:\n  grasp: !FingerGrasp {}\n"

@@ -39,7 +39,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from systems.peg_in_hole.nominal_region_policy import REGION_III
 from systems.peg_in_hole.peg_hole_observer import observation_size
@@ -175,6 +176,14 @@ class ForceGuidedSearch(LeafSystem):
                                                 update=self._Update)
         inputs = {self.discrete_state_ticket(self._state), self._obs.ticket(),
                   self._a_n.ticket(), self._region.ticket()}
+        # This step's decision without a probe shift, (a_l, next state): read
+        # by a_l (without the probe_shift input), search_state and the update,
+        # computed once for them all.
+        self._proposal = self.DeclareCacheEntry(
+            description="the decision without a probe shift: (a_l, next state)",
+            value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(()),
+                                         calc=self._CalcProposal),
+            prerequisites_of_calc=inputs)
         self.DeclareVectorOutputPort("a_l", 6, self._CalcAction, prerequisites_of_calc=inputs | (
             {self._shift.ticket()} if self._shift is not None else set()))
         self.DeclareVectorOutputPort(
@@ -381,11 +390,18 @@ class ForceGuidedSearch(LeafSystem):
         return np.r_[phase, chooses, offset, decided[4] / 10,
                      spread / self._radius, len(band) / len(self._candidates)]
 
+    def _CalcProposal(self, context, value):
+        value.set_value(self.decide(self._x(context), self._obs.Eval(context),
+                                    self._a_n.Eval(context),
+                                    int(round(self._region.Eval(context)[0]))))
+
     def _decision(self, context, shifted=True):
-        shift = (self._shift.Eval(context) if shifted and self._shift is not None
-                 else np.zeros(2))
+        """(a_l, next state) now, with the probe_shift input unless not
+        ``shifted`` (read-only arrays of the cache without it)."""
+        if not shifted or self._shift is None:
+            return self._proposal.Eval(context)
         return self.decide(self._x(context), self._obs.Eval(context), self._a_n.Eval(context),
-                           int(round(self._region.Eval(context)[0])), shift)
+                           int(round(self._region.Eval(context)[0])), self._shift.Eval(context))
 
     def _CalcAction(self, context, output: BasicVector):
         output.SetFromVector(self._decision(context)[0])
