@@ -256,6 +256,18 @@ class ForceGuidedSearch(LeafSystem):
                         np.minimum((angle / self._sigma) ** 2, self._cap))
         return cost + self._cap * (np.hypot(d[:, 0], d[:, 1]) < self._clearance)
 
+    @property
+    def candidates(self) -> np.ndarray:
+        """The candidate hole centres (n x 2; x, y in H, m), a read-only view."""
+        view = self._candidates.view()
+        view.flags.writeable = False
+        return view
+
+    def proposal(self, context):
+        """This step's decision without a probe shift, (a_l, next state): the
+        cache entry that a_l, search_state and the update read."""
+        return self._proposal.Eval(context)
+
     def candidate_cost(self, x) -> np.ndarray:
         """Per candidate hole centre, the summed press_cost of every press
         read: the state keeps the sum, so that a decision does not score the
