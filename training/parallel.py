@@ -170,8 +170,6 @@ class _EpisodeWorker:
     """One TaskEpisode in a Ray actor, built once from the config's YAML."""
 
     def __init__(self, task: str, config_yaml: str, policy, builder_options: dict):
-        import torch
-        torch.set_num_threads(1)
         from diagrams.episode import TaskEpisode
         from diagrams.scenario import load_yaml
         from diagrams.tasks import TASKS
@@ -181,7 +179,16 @@ class _EpisodeWorker:
 
     def run(self, seed: int) -> dict:
         from diagrams.episode import run_episode
+        _one_torch_thread()
         return run_episode(self.episode, self.policy, seed)
+
+
+def _one_torch_thread() -> None:
+    """A torch policy or actor keeps to one thread in a worker (one CPU each); a scripted
+    one does not pay torch's import (1-2 s a worker), so torch is set only once imported."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.get_num_threads() != 1:
+        torch.set_num_threads(1)
 
 
 def run_episodes(ray, task: str, config, seeds, workers: int, *, policy=None, desc=None,
