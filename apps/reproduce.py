@@ -6,6 +6,8 @@ from it, build the diagram the label chooses and let the robot perform it.
     python -m apps.reproduce demo.csv --scenario models/scenarios/peg_in_hole_tight.yaml
     python -m apps.reproduce --video rec.mp4 --object-track mocap.csv \
         --camera-calibration set_up.yaml                    # from the recording itself
+    python -m apps.reproduce --video rec.mp4 --object-track mocap.csv \
+        --camera-calibration set_up.yaml --estimate-offset  # the clocks' offset estimated
 
 The demonstration (CSV, NPZ or .ts, one recording) is validated first; the
 default classifier is MiniRocket with calibrated probabilities (trained at
@@ -27,10 +29,12 @@ force_search).
 
 Instead of a demonstration file, --video and --object-track give the recording
 (a colour video and the object's motion-capture track, as apps.extract reads
-them; --camera-calibration, --timestamps, --depth and --max-gap as its
-camera flag, --timestamps, --depth and --max-gap): the demonstration is
-extracted first (MediaPipe Hands on every frame; needs the [video] extra), so
-the chain from the recording to the robot is one command.
+them; --camera-calibration, --timestamps, --depth, --max-gap and
+--estimate-offset with its options as there): the demonstration is extracted
+first (MediaPipe Hands on every frame; needs the [video] extra), so the chain
+from the recording to the robot is one command, with no number written by
+hand once apps.calibrate has written the calibration and --estimate-offset
+finds the offset between the camera's and the motion capture's clocks.
 
 --hardware performs it on the hardware station over Drake's Panda LCM
 protocol; with the default --lcm-url memq:// against the simulated driver in
@@ -46,14 +50,15 @@ task was performed but failed, 2 bad input, 3 refused (low confidence),
 import argparse
 import sys
 
-from apps.common import (ArgumentParser, UsageError, add_hardware_arguments, add_video_arguments,
-                         check_video_inputs, checked, describe, hardware_scenario, input_file,
+from apps.common import (ArgumentParser, UsageError, add_hardware_arguments, add_offset_arguments,
+                         add_video_arguments, check_video_inputs, checked, describe, hardware_scenario,
+                         input_file, offset_request,
                          report_safety_stop, prepare_output, probability, run_extraction,
                          run_main, save_replay, seed, start_meshcat, write_json)
 from apps.common import BadInput, bad_numbers, bad_outputs
 
 EXIT_LOW_CONFIDENCE = 3
-VIDEO_ONLY_FLAGS = ("object_track", "camera_calibration", "timestamps", "depth")
+VIDEO_ONLY_FLAGS = ("object_track", "camera_calibration", "timestamps", "depth", "estimate_offset")  # flags of --video
 
 
 def build_parser():
@@ -64,6 +69,7 @@ def build_parser():
     p.add_argument("demo", nargs="?", metavar="DEMO",
                    help="the demonstration: .csv, .npz or .ts (one recording); or give --video")
     add_video_arguments(p, video_positional=False, calibration_flag="--camera-calibration")
+    add_offset_arguments(p)
     p.add_argument("--model", metavar="FILE", help="a model file of apps.classify train "
                    "(default: the project's model, trained and cached at first use)")
     p.add_argument("--task", choices=ordered(), help="perform this task, whatever the label")
@@ -179,6 +185,14 @@ BAD_INPUTS = (
         "r2: --model of 1 channel", subprocess=True),
     BadInput(("{in}/good.csv", "--no-meshcat", "--timestamps", "{in}/ts_good.txt"), "--timestamps",
         "--timestamps without --video"),
+    BadInput(("{in}/good.csv", "--no-meshcat", "--estimate-offset"), "--estimate-offset",
+        "--estimate-offset without --video"),
+    BadInput(("--video", "{in}/clip.avi", "--object-track", "{in}/track.csv", "--camera-calibration",
+        "{in}/cal.yaml", "--no-meshcat", "--plan-only", "--max-offset", "1"), "--estimate-offset",
+        "--max-offset without --estimate-offset"),
+    *bad_numbers(("--video", "{in}/clip.avi", "--object-track", "{in}/track.csv",
+        "--camera-calibration", "{in}/cal.yaml", "--no-meshcat", "--plan-only", "--estimate-offset"),
+        "--min-correlation", ("1.5", "-0.1")),
 )
 
 
@@ -225,8 +239,9 @@ def check_inputs(args):
     if (args.demo is None) == (video is None):
         raise UsageError("give a demonstration file (DEMO) or a recording (--video with --object-track)"
                          + (", not both" if video is not None else ""))
+    estimate_offset, offset_options = offset_request(args)
     if video is None:
-        given = [f for f in VIDEO_ONLY_FLAGS if getattr(args, f, None) is not None]
+        given = [f for f in VIDEO_ONLY_FLAGS if getattr(args, f, None) not in (None, False)]
         if given:
             raise UsageError(f"--{given[0].replace('_', '-')}: only with --video (a recording)")
     for flag, path, suffixes in (("--json", args.json, (".json",)),
@@ -245,7 +260,8 @@ def check_inputs(args):
         return request
     inputs, track, camera = check_video_inputs(args, video, "--camera-calibration", "--video")
     try:
-        extraction = run_extraction(inputs, track, camera, args.max_gap)
+        extraction = run_extraction(inputs, track, camera, args.max_gap, estimate_offset=estimate_offset,
+                                    offset_options=offset_options)
     except ValueError as e:   # no hand, long gaps, timestamps, frames outside the track
         raise UsageError(" ".join(str(e).split())) from None
     print(describe(extraction, video))
