@@ -17,8 +17,9 @@ through the table frame of the track into the demonstration's camera frame. The 
 pose of each frame is the latest track sample at or before its timestamp (the
 container's, or --timestamps: one per frame, seconds); the clock offset between the two
 recordings is the calibration's, or --estimate-offset finds it: the lag at which the
-wrist's velocity and the object's agree best (both in the table frame), reported with its
-correlation, refused when they do not correlate, and written into the --json summary.
+wrist's velocity and the object's agree best while the object moves (both in the table
+frame), reported with its correlation, refused when they do not correlate, and written
+into the --json summary.
 Landmarks are undistorted with the calibration's lens distortion (apps.calibrate writes
 it; none when the file has none). Frames without a hand are gaps, filled up to
 --max-gap frames; a longer gap is an error naming its frames, and so is a video in
@@ -52,6 +53,7 @@ from apps.common import (ArgumentParser, UsageError, add_video_arguments, check_
                          positive_float, positive_int, prepare_output, probability, run_extraction,
                          run_main, write_json)
 from apps.common import BadInput, bad_numbers, bad_outputs
+from frontend.video.clock import MIN_CORRELATION
 
 OUT_SUFFIXES = (".csv", ".npz")
 
@@ -69,8 +71,9 @@ def build_parser():
     p.add_argument("--max-offset", type=positive_float, metavar="S",
                    help="with --estimate-offset: search offsets within S seconds of 0 (default: every offset "
                         "with 2 s of overlap)")
-    p.add_argument("--min-correlation", type=probability, default=0.4, metavar="R",
-                   help="with --estimate-offset: the least correlation accepted (default 0.4)")
+    p.add_argument("--min-correlation", type=probability, default=MIN_CORRELATION, metavar="R",
+                   help="with --estimate-offset: the least correlation (the concordance of the wrist's and the "
+                        f"object's velocities while the object moves) accepted (default {MIN_CORRELATION:g})")
     p.add_argument("--out", required=True, metavar="DEMO.csv",
                    help="the demonstration to write: .csv (one file) or .npz (a one-demonstration data set)")
     p.add_argument("--json", metavar="PATH", help="write a summary as JSON (frames, detection share, ms per frame)")
@@ -215,7 +218,7 @@ def main_impl(argv=None):
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     if (args.video is None) == (args.camera is None):
         raise UsageError("VIDEO: give a video file or --camera, one of the two")
-    if (args.max_offset is not None or args.min_correlation != 0.4) and not args.estimate_offset:
+    if (args.max_offset is not None or args.min_correlation != MIN_CORRELATION) and not args.estimate_offset:
         raise UsageError("--max-offset/--min-correlation: only with --estimate-offset")
     source = args.video if args.camera is None else f"camera {args.camera}"
     inputs, track, calibration = check_video_inputs(args, args.video, video_flag="VIDEO" if args.camera is None

@@ -1,33 +1,39 @@
 """The clock offset between the video and the motion-capture track, estimated from the motions.
 
 The two recordings run on their own clocks: t_track = t_video + clock_offset. While the hand
-carries the object, the hand moves as the object does, so the offset is the lag at which
-the hand's velocity and the object's velocity agree best. Both velocities are in the table
-frame T (the hand through the camera's calibrated X_TC), so the whole velocity *vector* is
-compared, not only the speed: a hand moving left while the object moves right does not
-count. The signal is
+carries the object, the hand moves *with* the object: the same velocity, in the table frame
+T (the hand through the camera's calibrated X_TC). While the object rests, the hand is free
+(it reaches, lets go, withdraws) and says nothing about the offset. So the offset is the lag
+at which the hand's velocity equals the object's over the times the object moves, weighted
+by the object's speed w = |v_obj|:
 
-    r(tau) = sum_t v_hand(t) . v_obj(t + tau) / sqrt(sum_t |v_hand(t)|^2  sum_t |v_obj(t + tau)|^2)
+    r(tau) = 2 sum_t w v_hand(t) . v_obj(t + tau) / sum_t w (|v_hand(t)|^2 + |v_obj(t + tau)|^2),
+    w = |v_obj(t + tau)|,
 
-over the times both recordings cover at lag tau (a cosine similarity in [-1, 1]; 1 when the
-two velocities are equal up to a scale at every instant). Both are sampled on one grid of a
-quarter of the video's frame period, after a moving average over ``smooth_s`` (the hand's
-landmarks jitter from frame to frame), and differentiated by central differences. The peak
-of r is refined by a parabola through its neighbours.
+over the times both recordings cover at lag tau. r is in [-1, 1] and 1 only where the two
+velocities are equal wherever the object moves: a concordance, which, unlike a cosine
+similarity, also counts a hand that moves in the object's direction at another speed as a
+mismatch (r = cos(angle) * 2ab / (a^2 + b^2) for RMS speeds a, b), and, since the weight
+vanishes where the object rests, is not lowered by the hand's free motions. Both are sampled
+on one grid of a quarter of the video's frame period, after a moving average over
+``smooth_s`` (the hand's landmarks jitter from frame to frame), and differentiated by
+central differences. The peak of r is refined by a parabola through its neighbours.
 
 The estimate's confidence is the peak's r (how much of the two motions agrees) and its
 margin over the best r more than ``separation_s`` away from it (how unambiguous the peak is:
-a periodic motion, a screw turned many times, has several peaks). When the peak's r is
-below ``min_correlation`` the motions do not correlate (the hand does not move the object,
-or the recordings are of different takes), and when its margin is below ``min_margin`` the
-peak is ambiguous: either way :class:`NoCorrelation` is raised. (On a rendered
-pick-and-place recording, the wrist against the object: r = 0.61, margin 0.38; the same
-wrist against a random walk: r = 0.17, margin 0.001. On the synthetic demonstrations of
-classification.synthesize, whose hand jitters at 0.1-0.3 m/s, a reach can resemble the
-carry that follows it: of seeds 0-2 of the three tasks, with the true wrist and a 0.37 s
-shift, 4 estimates have margins of 0.25-0.39 and are within 24 ms, 1 has r = 0.24, and 4
-have margins of 0.07-0.17 (3 of them 2.2 s off), hence the default ``min_margin`` of 0.2:
-refused rather than wrong.)
+a periodic motion, a screw turned many times, has several peaks; so has a hand whose reach
+resembles the carry that follows it). When the peak's r is below ``min_correlation`` the
+motions do not correlate (the hand does not move the object, or the recordings are of
+different takes), and when its margin is below ``min_margin`` the peak is ambiguous: either
+way :class:`NoCorrelation` is raised.
+
+Measured (docs/video.md, "The clock offset"): against the rendered recordings of seeds 1-2
+of the three tasks and the synthetic demonstrations' own wrist of seeds 1-9, every peak lies
+within 16 ms of the true offset, at r = 0.84-0.99; the same wrists (3 s of them) against a
+seeded random walk of the object reach r = 0.19-0.47, hence the default ``min_correlation``
+of 0.6, between the two. (The cosine similarity of the velocities over the whole overlap,
+used before, peaked at r = 0.24-0.75 on the same recordings and 2.2-3.4 s off on 9 of the
+33, 2 of them with a margin above 0.2: the hand's fast reach outweighed its carry.)
 """
 
 from __future__ import annotations
@@ -35,6 +41,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+
+#: the least r accepted by default: above the r of an unrelated motion (see the module's docstring)
+MIN_CORRELATION = 0.6
 
 
 class NoCorrelation(ValueError):
@@ -83,13 +93,14 @@ def _velocity_on_grid(t, p, step: float, smooth_s: float):
     return grid[0], np.gradient(q, step, axis=0)
 
 
-def _running_energy(v):
-    """Prefix sums of |v|^2: energy of v[a:b] = c[b] - c[a]."""
-    return np.concatenate([[0.0], np.cumsum(np.sum(v * v, axis=1))])
+def _lagged_sums(a, b):
+    """c[L + N - 1] = sum_i a[i] * b[i + L] over the i where both exist, for every lag L from
+    -(N - 1) to M - 1 (a (N,), b (M,))."""
+    return np.correlate(b, a, mode="full")
 
 
 def estimate_clock_offset(t_video, p_hand_T, t_track, p_object_T, *, max_offset_s: float | None = None,
-                          min_correlation: float = 0.4, min_margin: float = 0.2, min_overlap_s: float = 2.0,
+                          min_correlation: float = MIN_CORRELATION, min_margin: float = 0.2, min_overlap_s: float = 2.0,
                           smooth_s: float = 0.2, separation_s: float = 0.5) -> OffsetEstimate:
     """The offset t_track - t_video (s) at which the hand's velocity (positions ``p_hand_T``
     (n, 3) m in T at ``t_video`` (n,) s; NaN rows: no hand) best matches the object's
@@ -109,19 +120,18 @@ def estimate_clock_offset(t_video, p_hand_T, t_track, p_object_T, *, max_offset_
         if np.sqrt(np.mean(np.sum(v * v, axis=1))) < 1e-4:
             raise ValueError(f"{name} does not move (RMS speed below 0.1 mm/s): its motion cannot fix the clock offset")
     N, M = len(vh), len(vo)
-    # num[L + N - 1] = sum_i vh[i] . vo[i + L]
-    num = sum(np.correlate(vo[:, j], vh[:, j], mode="full") for j in range(3))
+    w = np.linalg.norm(vo, axis=1)                      # the weight: the object's speed
+    num = sum(_lagged_sums(vh[:, j], w * vo[:, j]) for j in range(3))
+    energy_h = _lagged_sums(np.sum(vh * vh, axis=1), w)
+    energy_o = _lagged_sums(np.ones(N), w ** 3)
     L = np.arange(-(N - 1), M)
     i0, i1 = np.maximum(0, -L), np.minimum(N, M - L)
-    eh, eo = _running_energy(vh), _running_energy(vo)
-    energy_h = eh[i1] - eh[i0]
-    energy_o = eo[i1 + L] - eo[i0 + L]
     offsets = (to0 - th0) + L * step
     allowed = (i1 - i0) * step >= min_overlap_s
     if max_offset_s is not None:
         allowed &= np.abs(offsets) <= max_offset_s
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / np.sqrt(energy_h * energy_o)
+        r = 2.0 * num / (energy_h + energy_o)
     r[~allowed | ~np.isfinite(r)] = -np.inf
     if not np.isfinite(r).any():
         raise ValueError(f"the video ({t_video[0]:.2f}-{t_video[-1]:.2f} s) and the track ({t_track[0]:.2f}-"
