@@ -36,6 +36,7 @@ from models import limits
 from . import require_extra
 from .align import ObjectTrack, sample_track
 from .calibration import VideoCalibration
+from .depth_png import read_png_depth_rows
 from .landmarks import camera_points_from_depth, camera_points_from_hand_model, observation_from_result, transform_points
 
 DEPTH_SUFFIXES = (".png", ".tif", ".tiff")
@@ -122,6 +123,15 @@ def read_depth_counts(cv2, path, shape) -> np.ndarray:
         raise ValueError(f"{path}: {image.shape[1]}x{image.shape[0]} px, the video is {shape[1]}x{shape[0]} "
                          "(the depth must be aligned to the colour image)")
     return image
+
+
+def read_depth_rows(cv2, path, shape):
+    """One frame's depth image for :func:`~.landmarks.depth_at`: a non-interlaced 16-bit
+    greyscale PNG as a reader of its rows (:class:`~.depth_png.PngDepthRows`: inflated, only
+    the rows the depth windows cover unfiltered), any other image as its counts
+    (:func:`read_depth_counts`, whose errors it raises). ValueError naming the file."""
+    rows = read_png_depth_rows(path, shape, lambda: read_depth_counts(cv2, path, shape))
+    return rows if rows is not None else read_depth_counts(cv2, path, shape)
 
 
 def read_depth_image(cv2, path, shape, unit: float) -> np.ndarray:
@@ -378,8 +388,8 @@ def process_frames(inputs: Inputs, calibration: VideoCalibration, *, progress=No
                     if inputs.depth_files is not None:
                         if i >= len(inputs.depth_files):
                             raise ValueError(f"{where}: more frames than the {len(inputs.depth_files)} depth images")
-                        counts = read_depth_counts(cv2, inputs.depth_files[i], (k.height, k.width))
-                        p_C = camera_points_from_depth(observation, counts, k, calibration.depth_window,
+                        depth = read_depth_rows(cv2, inputs.depth_files[i], (k.height, k.width))
+                        p_C = camera_points_from_depth(observation, depth, k, calibration.depth_window,
                                                        unit=calibration.depth_unit)
                     else:
                         p_C = camera_points_from_hand_model(observation, k)

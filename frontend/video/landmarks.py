@@ -145,8 +145,11 @@ def depth_at(depth, uv, window: int, unit: float = 1.0) -> np.ndarray:
     (H, W: metres along the optical axis, or integer counts of ``unit`` m, as a depth camera
     writes them: only the windows are converted) in the ``window`` x ``window`` square centred
     on the nearest pixel (cut by the image's edges); NaN where there is none (outside the
-    image, no return). All windows at once: one gather, one sort."""
-    depth = np.asarray(depth)
+    image, no return). All windows at once: one gather, one sort. ``depth`` may also be a
+    reader of rows (``shape`` and ``rows(indices)``: :class:`~.depth_png.PngDepthRows`), of
+    which only the windows' rows are read."""
+    if not hasattr(depth, "rows"):
+        depth = np.asarray(depth)
     h, w = depth.shape
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     r = window // 2
@@ -163,7 +166,13 @@ def depth_at(depth, uv, window: int, unit: float = 1.0) -> np.ndarray:
     rows = row[inside, None, None] + offsets[None, :, None]     # (m, window, 1)
     cols = col[inside, None, None] + offsets[None, None, :]     # (m, 1, window)
     in_image = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-    patch = depth[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)].astype(float)   # (m, window, window)
+    rows, cols = np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)
+    if isinstance(depth, np.ndarray):
+        patch = depth[rows, cols]
+    else:
+        needed = np.unique(rows)
+        patch = depth.rows(needed)[np.searchsorted(needed, rows), cols]
+    patch = patch.astype(float)                                  # (m, window, window)
     patch = patch.reshape(len(patch), -1)
     valid = np.broadcast_to(in_image, (len(patch), window, window)).reshape(len(patch), -1) & np.isfinite(patch) \
         & (patch > 0)
