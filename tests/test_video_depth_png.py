@@ -111,3 +111,16 @@ def test_opencvs_png_and_the_depth_windows(tmp_path):
     np.testing.assert_array_equal(reader.rows(np.arange(72)), image)
     uv = np.array([[35.2, 25.7], [0.4, 71.0], [127.6, 0.2], [-3.0, 10.0], [64.0, 36.0]])
     np.testing.assert_array_equal(depth_at(reader, uv, 5, 0.001), depth_at(image, uv, 5, 0.001))
+
+
+def test_without_libdeflate_the_standard_zlib_inflates(tmp_path, monkeypatch):
+    """The ``deflate`` package missing: the same rows through the standard library's zlib;
+    a file gone since it was listed: ValueError naming it."""
+    from frontend.video import depth_png
+    monkeypatch.setattr(depth_png, "_inflate_exact", None)
+    image = _image(4)
+    path = tmp_path / "d.png"
+    path.write_bytes(_png(image, [1, 0, 1, 1, 0, 1, 1]))
+    np.testing.assert_array_equal(read_png_depth_rows(path, (H, W), _never).rows([2, 5]), image[[2, 5]])
+    with pytest.raises(ValueError, match=f"^{tmp_path / 'gone.png'}: not a readable image"):
+        read_png_depth_rows(tmp_path / "gone.png", (H, W), _never)

@@ -24,7 +24,7 @@ import numpy as np
 
 try:                                  # libdeflate: the video extra's
     from deflate import zlib_decompress as _inflate_exact
-except ImportError:                   # pragma: no cover - the extra always installs it
+except ImportError:                   # tests/test_video_depth_png.py runs this path too
     _inflate_exact = None
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -107,8 +107,11 @@ def read_png_depth_rows(path, shape, decode_whole):
     ``cv2.imread`` and its checks). ValueError naming the file when its data is damaged.
     ``decode_whole``: () -> (H, W), the whole image decoded otherwise (for rows filtered
     Up, Average or Paeth)."""
-    with open(path, "rb") as f:
-        data = f.read()
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise ValueError(f"{path}: not a readable image ({e.strerror or e})") from None
     try:
         header = parse_png_header(data)
         if header is None:
