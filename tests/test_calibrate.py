@@ -182,7 +182,7 @@ def test_the_clock_offset_is_estimated_on_a_shifted_recording(tmp_path):
     s = json.loads(summary.read_text())
     est = s["clock_offset_estimate"]
     assert s["clock_offset_source"] == "estimated" and abs(est["offset_s"] - 0.37) < 1 / 30.0, est
-    assert est["correlation"] >= 0.4 and est["margin"] >= 0.2
+    assert est["correlation"] >= 0.6 and est["margin"] >= 0.2
     demo, t = read_csv(out), read_object_track(track)
     k = np.floor((np.arange(demo.n_frames) / 30.0 + s["clock_offset_s"] - t.t[0]) * 120.0 + 1e-9).astype(int)
     np.testing.assert_allclose(demo.channel("obj_x"), t.values[k, 0], atol=1e-12)

@@ -13,7 +13,8 @@ by the object's speed w = |v_obj|:
 over the times both recordings cover at lag tau. r is in [-1, 1] and 1 only where the two
 velocities are equal wherever the object moves: a concordance, which, unlike a cosine
 similarity, also counts a hand that moves in the object's direction at another speed as a
-mismatch (r = cos(angle) * 2ab / (a^2 + b^2) for RMS speeds a, b), and, since the weight
+mismatch (r is the weighted cosine times 2ab / (a^2 + b^2), a and b the two weighted RMS
+speeds), and, since the weight
 vanishes where the object rests, is not lowered by the hand's free motions. Both are sampled
 on one grid of a quarter of the video's frame period, after a moving average over
 ``smooth_s`` (the hand's landmarks jitter from frame to frame), and differentiated by
@@ -29,11 +30,12 @@ way :class:`NoCorrelation` is raised.
 
 Measured (docs/video.md, "The clock offset"): against the rendered recordings of seeds 1-2
 of the three tasks and the synthetic demonstrations' own wrist of seeds 1-9, every peak lies
-within 16 ms of the true offset, at r = 0.84-0.99; the same wrists (3 s of them) against a
-seeded random walk of the object reach r = 0.19-0.47, hence the default ``min_correlation``
-of 0.6, between the two. (The cosine similarity of the velocities over the whole overlap,
-used before, peaked at r = 0.24-0.75 on the same recordings and 2.2-3.4 s off on 9 of the
-33, 2 of them with a margin above 0.2: the hand's fast reach outweighed its carry.)
+within 16 ms of the true offset, at r = 0.84-0.99; the rendered wrists (their first 3 s)
+against a seeded random walk of the object reach r = 0.19-0.47, hence the default
+``min_correlation`` of 0.6, between the two. (The cosine similarity of the velocities over
+the whole overlap, used before, peaked at r = 0.24-0.75 on the same recordings and 2.2-3.4 s
+off on 9 of the 33, 5 of them with a margin above 0.2, accepted: the hand's fast reach
+outweighed its carry.)
 """
 
 from __future__ import annotations
