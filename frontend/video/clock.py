@@ -14,9 +14,9 @@ over the times both recordings cover at lag tau. r is in [-1, 1] and 1 only wher
 velocities are equal wherever the object moves: a concordance, which, unlike a cosine
 similarity, also counts a hand that moves in the object's direction at another speed as a
 mismatch (r is the weighted cosine times 2ab / (a^2 + b^2), a and b the two weighted RMS
-speeds), and, since the weight
-vanishes where the object rests, is not lowered by the hand's free motions. Both are sampled
-on one grid of a quarter of the video's frame period, after a moving average over
+speeds), and, since the weight vanishes where the object rests, is not lowered by the
+hand's free motions. Both are sampled on one grid of a quarter of the video's frame
+period, after a moving average over
 ``smooth_s`` (the hand's landmarks jitter from frame to frame), and differentiated by
 central differences. The peak of r is refined by a parabola through its neighbours.
 
