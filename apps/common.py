@@ -630,28 +630,26 @@ def add_video_arguments(p, *, video_positional: bool, calibration_flag: str = "-
                    help=f"longest run of frames without a hand that is filled (default {DEFAULT_MAX_GAP})")
 
 
-#: --min-correlation's default: the least correlation an offset estimate is accepted at.
-DEFAULT_MIN_CORRELATION = 0.4
-
-
 def add_offset_arguments(p):
     """The clock offset's flags (--estimate-offset and its options), shared by apps.extract and
     apps.reproduce --video; read back with :func:`offset_request`."""
+    from frontend.video.clock import MIN_CORRELATION
     p.add_argument("--estimate-offset", action="store_true",
                    help="estimate the clock offset from the wrist's and the object's velocities instead of the "
                         "calibration's clock_offset (refused when they do not correlate)")
     p.add_argument("--max-offset", type=positive_float, metavar="S",
                    help="with --estimate-offset: search offsets within S seconds of 0 (default: every offset "
                         "with 2 s of overlap)")
-    p.add_argument("--min-correlation", type=probability, default=DEFAULT_MIN_CORRELATION, metavar="R",
-                   help=f"with --estimate-offset: the least correlation accepted (default {DEFAULT_MIN_CORRELATION})")
+    p.add_argument("--min-correlation", type=probability, default=MIN_CORRELATION, metavar="R",
+                   help="with --estimate-offset: the least correlation (the concordance of the wrist's and the "
+                        f"object's velocities while the object moves) accepted (default {MIN_CORRELATION:g})")
 
 
 def offset_request(args) -> tuple[bool, dict]:
     """``(estimate_offset, offset_options)`` for :func:`run_extraction` from the flags of
     :func:`add_offset_arguments`; UsageError for an option without --estimate-offset."""
-    if (args.max_offset is not None or args.min_correlation != DEFAULT_MIN_CORRELATION) \
-            and not args.estimate_offset:
+    from frontend.video.clock import MIN_CORRELATION
+    if (args.max_offset is not None or args.min_correlation != MIN_CORRELATION) and not args.estimate_offset:
         raise UsageError("--max-offset/--min-correlation: only with --estimate-offset")
     return args.estimate_offset, dict(max_offset_s=args.max_offset, min_correlation=args.min_correlation)
 

@@ -49,11 +49,10 @@ import argparse
 import sys
 import time
 
-from apps.common import (ArgumentParser, UsageError, add_video_arguments, check_video_inputs, describe,
-                         positive_float, positive_int, prepare_output, probability, run_extraction,
-                         run_main, write_json)
+from apps.common import (ArgumentParser, UsageError, add_offset_arguments, add_video_arguments,
+                         check_video_inputs, describe, offset_request, positive_int, prepare_output,
+                         run_extraction, run_main, write_json)
 from apps.common import BadInput, bad_numbers, bad_outputs
-from frontend.video.clock import MIN_CORRELATION
 
 OUT_SUFFIXES = (".csv", ".npz")
 
@@ -65,15 +64,7 @@ def build_parser():
     p.add_argument("--camera", metavar="N", help="read a live camera instead of VIDEO: its OpenCV index N (or "
                    "any source cv2.VideoCapture opens, read as a stream), until --frames or the stream's end")
     p.add_argument("--frames", type=positive_int, metavar="N", help="read at most N frames")
-    p.add_argument("--estimate-offset", action="store_true",
-                   help="estimate the clock offset from the wrist's and the object's velocities instead of the "
-                        "calibration's clock_offset (refused when they do not correlate)")
-    p.add_argument("--max-offset", type=positive_float, metavar="S",
-                   help="with --estimate-offset: search offsets within S seconds of 0 (default: every offset "
-                        "with 2 s of overlap)")
-    p.add_argument("--min-correlation", type=probability, default=MIN_CORRELATION, metavar="R",
-                   help="with --estimate-offset: the least correlation (the concordance of the wrist's and the "
-                        f"object's velocities while the object moves) accepted (default {MIN_CORRELATION:g})")
+    add_offset_arguments(p)
     p.add_argument("--out", required=True, metavar="DEMO.csv",
                    help="the demonstration to write: .csv (one file) or .npz (a one-demonstration data set)")
     p.add_argument("--json", metavar="PATH", help="write a summary as JSON (frames, detection share, ms per frame)")
@@ -218,16 +209,14 @@ def main_impl(argv=None):
     json_path = prepare_output(args.json, "--json", suffixes=(".json",))
     if (args.video is None) == (args.camera is None):
         raise UsageError("VIDEO: give a video file or --camera, one of the two")
-    if (args.max_offset is not None or args.min_correlation != MIN_CORRELATION) and not args.estimate_offset:
-        raise UsageError("--max-offset/--min-correlation: only with --estimate-offset")
+    estimate_offset, offset_options = offset_request(args)
     source = args.video if args.camera is None else f"camera {args.camera}"
     inputs, track, calibration = check_video_inputs(args, args.video, video_flag="VIDEO" if args.camera is None
                                                     else "--camera")
     t0 = time.perf_counter()
-    options = dict(max_offset_s=args.max_offset, min_correlation=args.min_correlation)
     try:
         extraction = run_extraction(inputs, track, calibration, args.max_gap, args.quiet,
-                                    estimate_offset=args.estimate_offset, offset_options=options)
+                                    estimate_offset=estimate_offset, offset_options=offset_options)
     except ValueError as e:   # no hand, long gaps, timestamps, frames outside the track
         raise UsageError(" ".join(str(e).split())) from None
     demo = extraction.demonstration
