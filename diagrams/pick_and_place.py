@@ -9,10 +9,13 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
+from diagrams.station import TOOL_FRAME
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
 from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.pick_place import PickPlaceScene, X_WParking
+from models.panda import ARM_VELOCITY_LIMITS
+from systems.pick_and_place.joint_speed_planner import JointSpeedPlanner
 from systems.pick_and_place.pick_place_observer import PickPlaceObserver
 from systems.control.pose_math import hand_yaw
 from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
@@ -20,15 +23,17 @@ from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
 
 def _default_scenario():
     # Each move in one step (the approach, the transport: up to 0.6 m) with
-    # cosine speed ramps of 150 ticks, at 1.8 sub-set-points per mm (0.56 m/s,
-    # 5.8 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5 rad/s^2), within
-    # the Panda's datasheet (diagrams.scenario.check_motion_limits); at 1.5 per
-    # mm (0.67 m/s) joint 7 reached 1.11 of its speed limit (seed 0). The first
-    # version's 30 mm steps at 4 per mm without ramps (0.25 m/s, 250 deg/s: joint
-    # 7 at 3.11 rad/s) and larger steps without ramps (40 mm at 3 per mm)
-    # had driven the arm unstable (seeds 4 and 5).
+    # cosine speed ramps of 150 ticks, the set-point at most 1.5 sub-set-points
+    # per mm (0.67 m/s, 7.0 m/s^2 at most) and 7.5 per degree (2.33 rad/s, 24.4
+    # rad/s^2), within the Panda's datasheet (diagrams.scenario.
+    # check_motion_limits); a move goes slower where the arm's predicted joint
+    # speeds need it (PickAndPlaceConfig.joint_speed_margin): at a fixed 0.67
+    # m/s joint 7 reached 1.11 of its speed limit (seed 0). The first version's
+    # 30 mm steps at 4 per mm without ramps (0.25 m/s, 250 deg/s: joint 7 at
+    # 3.11 rad/s) and larger steps without ramps (40 mm at 3 per mm) had driven
+    # the arm unstable (seeds 4 and 5).
     return Scenario(scene=PickPlaceScene(), grasp=FingerGrasp(),
-                    substepper=SubstepperConfig(substeps_per_mm=1.8, substeps_per_degree=8.5,
+                    substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=7.5,
                                                 ramp_ticks=150, max_translation=0.6,
                                                 max_rotation=math.radians(150),
                                                 continue_threshold=0.01))
@@ -41,7 +46,11 @@ class PickAndPlaceConfig:
     their minimum separation (m), the estimate errors the policy sees (xy
     disk radius m, yaw rad), the chance that the object starts, and that the
     target lies, on a support, and the policy's settings (heights m, squeeze
-    N, how long it squeezes before it lifts and opens before it moves, s)."""
+    N, how long it squeezes before it lifts and opens before it moves, s),
+    and the share of each joint's datasheet speed (models.panda) that a
+    move's predicted joint speeds may reach (systems.pick_and_place.
+    joint_speed_planner: a move slower than the set-point's rates only where
+    the arm's kinematics need it)."""
     scenario: Scenario = field(default_factory=_default_scenario)
     horizon: int = 200
     workspace_x: list[float] = field(default_factory=lambda: [0.40, 0.62])
@@ -54,6 +63,7 @@ class PickAndPlaceConfig:
     squeeze_force: float = 40.0
     close_time: float = 0.1
     release_time: float = 0.08
+    joint_speed_margin: float = 0.9
 
     @property
     def scene(self) -> PickPlaceScene:
@@ -82,6 +92,8 @@ class PickAndPlaceConfig:
              "must be in (0, FingerGrasp.max_force] N")
         need(self.close_time > 0, "close_time", "must be positive (s)")
         need(self.release_time > 0, "release_time", "must be positive (s)")
+        need(0 < self.joint_speed_margin <= 1, "joint_speed_margin",
+             "must be in (0, 1] (a share of the datasheet's joint speeds)")
         check_motion_limits(type(self).__name__, self.scenario)
         return self
 
@@ -135,6 +147,15 @@ def MakePickAndPlace(config: PickAndPlaceConfig, meshcat=None) -> PickAndPlaceDi
     builder.Connect(controller.GetOutputPort("X_WC"), policy.GetInputPort("X_WC"))
     builder.Connect(station.GetOutputPort("gripper_state"), policy.GetInputPort("gripper_state"))
     builder.Connect(policy.GetOutputPort("action"), substepper.GetInputPort("action"))
+    s = config.scenario.substepper
+    planner = builder.AddNamedSystem("joint_speed_planner", JointSpeedPlanner(
+        cplant, cplant.GetFrameByName(TOOL_FRAME), velocity_limits=ARM_VELOCITY_LIMITS,
+        margin=config.joint_speed_margin, max_translation=s.max_translation,
+        max_rotation=s.max_rotation, ramp_ticks=s.ramp_ticks,
+        time_step=config.scenario.plant_config.time_step, R_WA=scene.R_WAction))
+    builder.Connect(policy.GetOutputPort("action"), planner.GetInputPort("action"))
+    builder.Connect(station.GetOutputPort("panda_state"), planner.GetInputPort("panda_state"))
+    builder.Connect(planner.GetOutputPort("move_time"), substepper.GetInputPort("move_time"))
     builder.Connect(policy.GetOutputPort("gripper_command"),
                     station.GetInputPort("gripper_command"))
     builder.Connect(station.GetOutputPort("body_poses"), observer.GetInputPort("body_poses"))

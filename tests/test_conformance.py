@@ -29,6 +29,7 @@ from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
 from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
 from systems.peg_in_hole.residual_policy import ResidualPolicy
+from systems.pick_and_place.joint_speed_planner import JointSpeedPlanner
 from systems.pick_and_place.pick_place_observer import PickPlaceObserver
 from systems.pick_and_place.pick_place_policy import APPROACH, PickPlacePolicy
 from systems.screw.screw_observer import ScrewObserver
@@ -194,7 +195,7 @@ CASES = {
         _check_controller),
     TrajectorySubstepper: (
         lambda: TrajectorySubstepper(max_translation=0.01, max_rotation=np.pi / 50),
-        {"action": np.zeros(6), "X_WC": RigidTransform()},
+        {"action": np.zeros(6), "X_WC": RigidTransform(), "move_time": [0.0]},
         {"X_WC_desired": None, "X_WC_goal": None, "step_done": 1, "step_count": 1},
         {("action", "X_WC_desired"): False}, _check_substepper),
     NominalRegionPolicy: (
@@ -235,6 +236,16 @@ CASES = {
         lambda s, c: (s.GetOutputPort("phase").Eval(c)[0] == APPROACH
                       and s.GetOutputPort("gripper_command").Eval(c)[0] == 0.08)
         or pytest.fail("should approach with the hand open")),
+    JointSpeedPlanner: (
+        lambda: JointSpeedPlanner(PLANT, PLANT.GetFrameByName(TOOL_FRAME),
+                                  velocity_limits=[2.0] * 7, margin=0.5, max_translation=0.6,
+                                  max_rotation=2.6, ramp_ticks=100, time_step=0.001),
+        {"action": [0.0, 0.0, -0.1, 0.0, 0.0, 0.0], "panda_state": np.concatenate([Q, np.zeros(7)])},
+        {"move_time": 1}, {("action", "move_time"): True, ("panda_state", "move_time"): True},
+        # 0.1 m down: some joints turn, the move takes a positive time in whole ticks.
+        lambda s, c: (0 < s.GetOutputPort("move_time").Eval(c)[0] < 1.0
+                      and abs(s.GetOutputPort("move_time").Eval(c)[0] * 1000 % 1 - 0.5) > 0.5 - 1e-9)
+        or pytest.fail("a 0.1 m move takes a positive whole number of ticks")),
     PickPlaceObserver: (
         lambda: PickPlaceObserver(0, object_size=0.05),
         {"body_poses": [RigidTransform()], "X_WC": RigidTransform(), "gripper_state": np.zeros(4),

@@ -8,7 +8,9 @@ and the simulated time spent in each phase of the task's policy (docs/throughput
 
 Arguments: task, scenario YAML, first seed, number of episodes; the estimate
 errors are the standard ones (screw 2 mm / 10 deg, pick-and-place 5 mm / 5 deg).
-One JSON line per episode."""
+With ``--exact`` after them, the estimates are exact (errors 0). One JSON
+line per episode: the peak speed shares over the episode and in each phase
+(by the policy's phase index), and the simulated time in each phase."""
 import json
 import sys
 
@@ -21,8 +23,9 @@ from frontend.runtime import WithErrors
 from models.panda import ARM_ACCELERATION_LIMITS, ARM_VELOCITY_LIMITS
 
 
-def main(task, path, seed0, n):
+def main(task, path, seed0, n, exact=False):
     errors = (0.002, np.radians(10)) if task == "screw" else (0.005, np.radians(5))
+    errors = (0.0, 0.0) if exact else errors
     episode = TaskEpisode(task, WithErrors(task, load_task_config(task, path), *errors))
     plant = episode.task.stack.station.plant
     dt = episode.config.scenario.plant_config.time_step
@@ -41,18 +44,21 @@ def main(task, path, seed0, n):
         peak["v_last"], peak["k"] = v, k
         phase = int(episode.port("phase")[0])
         peak["phases"][phase] = peak["phases"].get(phase, 0) + 1
+        peak["phase_v"][phase] = np.maximum(peak["phase_v"].get(phase, 0.0), np.abs(v))
         return EventStatus.Succeeded()
     episode.simulator.set_monitor(monitor)
     for seed in range(seed0, seed0 + n):
         peak.clear()
-        peak.update(v=np.zeros(7), a=np.zeros(7), phases={})
+        peak.update(v=np.zeros(7), a=np.zeros(7), phases={}, phase_v={})
         r = run_episode(episode, None, seed)
         print(json.dumps(dict(
             seed=seed, success=r["success"], sim_s=round(r["sim_s"], 4), steps=r["steps"],
             speed_share=np.round(peak["v"] / ARM_VELOCITY_LIMITS, 2).tolist(),
             acceleration_share=np.round(peak["a"] / ARM_ACCELERATION_LIMITS, 2).tolist(),
-            phase_s={k: round(c * dt, 3) for k, c in sorted(peak["phases"].items())})), flush=True)
+            phase_s={k: round(c * dt, 3) for k, c in sorted(peak["phases"].items())},
+            phase_speed_share={k: np.round(v / ARM_VELOCITY_LIMITS, 2).tolist()
+                               for k, v in sorted(peak["phase_v"].items())})), flush=True)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
+    main(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), "--exact" in sys.argv[5:])

@@ -148,7 +148,13 @@ class TrajectorySubstepper(LeafSystem):
     ``ticks_per_substep`` ticks; above 0 the set-point moves continuously along
     the same path with cosine speed ramps of that many ticks at both ends
     (``ramp_fraction``), so that a large step starts and ends without a jump
-    in the set-point's speed."""
+    in the set-point's speed.
+
+    Optional input ``move_time`` (1, s): when connected, a plan started then
+    cruises at least that long (its ``n`` at least move_time / (ticks_per_substep
+    x time_step)): a task that predicts how fast a move may go (the arm's joint
+    speeds along it) slows that move alone; unconnected, the rates above alone
+    set ``n``."""
 
     def __init__(self, *, R_WA=RotationMatrix(), substeps_per_mm: float = 10.0,
                  ticks_per_substep: int = 1, settle_ticks: int = 30,
@@ -173,6 +179,8 @@ class TrajectorySubstepper(LeafSystem):
         self._max_t, self._max_r = float(max_translation), float(max_rotation)
         self._action = self.DeclareVectorInputPort("action", 6)
         self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        self._move_time = self.DeclareVectorInputPort("move_time", 1)
+        self._substep_time = self._tps * float(time_step)
         # A finished, empty plan (tick = settle) holds X_WC_initial.
         self._plan = self.DeclareDiscreteState(
             _plan_vector(X_WC_initial, X_WC_initial, 0, self._settle, 0))
@@ -243,7 +251,11 @@ class TrajectorySubstepper(LeafSystem):
             # lost); restart from the measured pose once blocked (no windup).
             if count > 0 and np.linalg.norm(x[7:10] - X.translation()) < self._continue:
                 X = _vector_to_pose(x[7:14])
-            new = _plan_vector(X, self.goal(X, action), self.num_substeps(action), 0, count + 1)
+            n = self.num_substeps(action)
+            if self._move_time.HasValue(context):      # read at a plan's start only
+                n = max(n, int(math.ceil(self._move_time.Eval(context)[0] / self._substep_time
+                                         - 1e-9)))
+            new = _plan_vector(X, self.goal(X, action), n, 0, count + 1)
         else:
             new = x.copy()
             new[15] = tick + 1
