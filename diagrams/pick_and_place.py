@@ -24,7 +24,7 @@ from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
 def _default_scenario():
     # Each move in one step (the approach, the transport: up to 0.6 m) with
     # cosine speed ramps of 150 ticks, the set-point at most 1.5 sub-set-points
-    # per mm (0.67 m/s, 7.0 m/s^2 at most) and 7.5 per degree (2.33 rad/s, 24.4
+    # per mm (0.67 m/s, 7.0 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5
     # rad/s^2), within the Panda's datasheet (diagrams.scenario.
     # check_motion_limits); a move goes slower where the arm's predicted joint
     # speeds need it (PickAndPlaceConfig.joint_speed_margin): at a fixed 0.67
@@ -33,7 +33,7 @@ def _default_scenario():
     # 3.11 rad/s) and larger steps without ramps (40 mm at 3 per mm) had driven
     # the arm unstable (seeds 4 and 5).
     return Scenario(scene=PickPlaceScene(), grasp=FingerGrasp(),
-                    substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=7.5,
+                    substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=8.5,
                                                 ramp_ticks=150, max_translation=0.6,
                                                 max_rotation=math.radians(150),
                                                 continue_threshold=0.01))

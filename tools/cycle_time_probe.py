@@ -8,7 +8,9 @@ and the simulated time spent in each phase of the task's policy (docs/throughput
 
 Arguments: task, scenario YAML, first seed, number of episodes; the estimate
 errors are the standard ones (screw 2 mm / 10 deg, pick-and-place 5 mm / 5 deg).
-With ``--exact`` after them, the estimates are exact (errors 0). One JSON
+With ``--exact`` after them, the estimates are exact (errors 0); with
+``--yaw-error RAD`` the yaw error is that (apps.run_task's --yaw-error 0.0873
+draws other errors than the default np.radians(5)). One JSON
 line per episode: the peak speed shares over the episode and in each phase
 (by the policy's phase index), and the simulated time in each phase."""
 import json
@@ -23,9 +25,9 @@ from frontend.runtime import WithErrors
 from models.panda import ARM_ACCELERATION_LIMITS, ARM_VELOCITY_LIMITS
 
 
-def main(task, path, seed0, n, exact=False):
+def main(task, path, seed0, n, exact=False, yaw_error=None):
     errors = (0.002, np.radians(10)) if task == "screw" else (0.005, np.radians(5))
-    errors = (0.0, 0.0) if exact else errors
+    errors = (0.0, 0.0) if exact else (errors[0], yaw_error if yaw_error is not None else errors[1])
     episode = TaskEpisode(task, WithErrors(task, load_task_config(task, path), *errors))
     plant = episode.task.stack.station.plant
     dt = episode.config.scenario.plant_config.time_step
@@ -61,4 +63,6 @@ def main(task, path, seed0, n, exact=False):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), "--exact" in sys.argv[5:])
+    options = sys.argv[5:]
+    main(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), "--exact" in options,
+         float(options[options.index("--yaw-error") + 1]) if "--yaw-error" in options else None)

@@ -14,13 +14,15 @@ scenario:
     # Each move in one step (the approach, the transport: up to 0.6 m), its
     # set-point at most 0.67 m/s (1.5 sub-set-points per mm at 1 ms; the
     # Panda's Cartesian limit is 1.7 m/s, models/panda.py, checked at load) and
-    # 2.33 rad/s (7.5 per degree; 2.5 rad/s), with cosine speed ramps of 150
-    # ticks (7.0 m/s^2 and 24.4 rad/s^2 at most; the limits are 13 and 25).
+    # 2.05 rad/s (8.5 per degree; 2.5 rad/s), with cosine speed ramps of 150
+    # ticks (7.0 m/s^2 and 21.5 rad/s^2 at most; the limits are 13 and 25).
     # A move goes slower only where the arm's predicted joint speeds need it
     # (joint_speed_margin below): at a fixed 0.67 m/s the transport of seed 0
-    # with exact estimates drove joint 7 to 1.11 of its speed limit.
+    # with exact estimates drove joint 7 to 1.11 of its speed limit. At 2.33
+    # rad/s the regrip turn of seed 41 set off the arm's self-motion (joints
+    # 1, 3, 5) until joint 7 met its range's end.
     substeps_per_mm: 1.5
-    substeps_per_degree: 7.5
+    substeps_per_degree: 8.5
     ramp_ticks: 150
     max_translation: 0.6
     max_rotation: 2.6179938779914944
@@ -32,5 +34,5 @@ close_time: 0.1
 release_time: 0.08
 # Each move's predicted joint speeds (the arm's kinematics along it, the
 # set-point's ramped profile) within this share of the datasheet's limits
-# (systems/pick_and_place/joint_speed_planner.py): measured peaks 0.80-0.88.
+# (systems/pick_and_place/joint_speed_planner.py).
 joint_speed_margin: 0.9

@@ -17,12 +17,15 @@ def joint_rates_along(plant, frame_C, q0, V_WC, samples: int = 16):
     whose spatial displacement in W is ``V_WC`` = (rotation vector rad,
     translation m): the slerp's angular velocity and the line's velocity are
     constant in W, so dX_WC/ds = V_WC along the whole move. The joints follow
-    it as the operational-space controller moves them, along the dynamically
-    consistent inverse Jbar = M^-1 J^T (J M^-1 J^T)^-1 (the posture task acts
-    in its nullspace only): dq/ds = Jbar(q) V_WC, integrated from ``q0`` (rad)
+    it as the impedance controller moves them once its posture damping has
+    acted: that damping (a joint-space -d v projected by N^T) drains every
+    joint velocity with a component N^T v != 0, so the arm settles on the
+    joint velocity in the range of J^T, the pseudo-inverse's minimum-norm one
+    (our reading of the law; the measured speeds bear it out, below): dq/ds = J^+(q) V_WC,
+    J^+ = J^T (J J^T)^-1, integrated from ``q0`` (rad)
     by the midpoint rule over ``samples`` steps. Returns (s: samples + 1 points
-    from 0 to 1, |dq/ds| there: (samples + 1) x 7). A move at constant speed
-    that takes T seconds turns joint j at |dq_j/ds| / T."""
+    from 0 to 1, q there (rad) and |dq/ds| there: (samples + 1) x 7 each). A
+    move at constant speed that takes T seconds turns joint j at |dq_j/ds| / T."""
     context = plant.CreateDefaultContext()
     V = np.asarray(V_WC, float)
     world = plant.world_frame()
@@ -31,18 +34,18 @@ def joint_rates_along(plant, frame_C, q0, V_WC, samples: int = 16):
         plant.SetPositions(context, q)
         J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame_C,
                                               _ORIGIN, world, world)
-        M_inv_JT = np.linalg.solve(plant.CalcMassMatrix(context), J.T)
-        return M_inv_JT @ np.linalg.solve(J @ M_inv_JT, V)
+        return J.T @ np.linalg.solve(J @ J.T, V)
 
     q = np.asarray(q0, float).copy()
     h = 1.0 / samples
-    rates = []
+    path, rates = [q], []
     for _ in range(samples):
         f1 = rate(q)
         rates.append(np.abs(f1))
         q = q + h * rate(q + 0.5 * h * f1)
+        path.append(q)
     rates.append(np.abs(rate(q)))
-    return np.linspace(0.0, 1.0, samples + 1), np.array(rates)
+    return np.linspace(0.0, 1.0, samples + 1), np.array(path), np.array(rates)
 
 
 def peak_joint_speeds(s, rates, cruise_ticks: int, ramp_ticks: int, time_step: float):
@@ -75,7 +78,13 @@ class JointSpeedPlanner(LeafSystem):
     peak falls as the move lengthens). The sub-stepper's move_time input reads
     it when a plan starts, so a move is as fast as the set-point's rates allow
     where the arm's kinematics allow it and slower only where a joint would run
-    ahead (joint 7 when the hand passes near the base's axis).
+    ahead (joint 7 when the hand passes near the base's axis). Measured
+    against the plant's joint speeds over seeded episodes (docs/throughput.md,
+    "Planned joint speeds"): the largest share of each free move (the
+    approach, the regrip turn, the transport) within 0.05 of the prediction,
+    smaller ones up to 0.23 off; the dynamically consistent inverse (M^-1 J^T (J M^-1 J^T)^-1), which the
+    controller's accelerations follow, put joint 3's share at 0.9 in a
+    transport where it reached 0.22.
 
     No state: a pure function of the inputs, evaluated by its reader at the
     start of a move only."""
@@ -114,7 +123,7 @@ class JointSpeedPlanner(LeafSystem):
         V = self.displacement(action)
         if not np.any(V):
             return 0.0
-        s, rates = joint_rates_along(self._plant, self._frame_C, q, V, self._samples)
+        s, _, rates = joint_rates_along(self._plant, self._frame_C, q, V, self._samples)
 
         def fast(ticks):
             return np.any(peak_joint_speeds(s, rates, ticks, self._ramp, self._dt) > self._speed)

@@ -1,0 +1,152 @@
+"""The pick-and-place moves' timing from the arm's predicted joint speeds
+(systems.pick_and_place.joint_speed_planner) and the sub-stepper's move_time
+input that carries it, checked against what can be derived by hand."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import Simulator
+
+from diagrams.pick_and_place import PickAndPlaceConfig
+from diagrams.station import TOOL_FRAME, MakeControllerPlant, MakeStation
+from models.panda import ARM_VELOCITY_LIMITS
+from systems.control.cartesian_impedance_controller import rotation_vector
+from systems.control.trajectory_substepper import TrajectorySubstepper
+from systems.pick_and_place.joint_speed_planner import (JointSpeedPlanner, joint_rates_along,
+                                                        peak_joint_speeds)
+
+CONFIG = PickAndPlaceConfig()
+PLANT = MakeControllerPlant(CONFIG.scenario, MakeStation(CONFIG.scenario).scene)
+FRAME_C = PLANT.GetFrameByName(TOOL_FRAME)
+Q0 = np.asarray(CONFIG.scenario.robot.q0, float)
+# Another posture, the arm turned and reaching out (within the joint limits).
+Q1 = np.array([0.6, 0.1, -0.3, -1.9, 0.2, 2.0, -0.4])
+
+
+def _pose(q, frame):
+    context = PLANT.CreateDefaultContext()
+    PLANT.SetPositions(context, q)
+    return frame.CalcPoseInWorld(context)
+
+
+@pytest.mark.parametrize("q", [Q0, Q1], ids=["home", "turned"])
+def test_the_predicted_joint_rates_make_the_move_with_the_least_norm(q):
+    """Along the path, dq/ds reproduces the move (J dq/ds = V, Drake's
+    Jacobian at each point of the returned path) and has no component along
+    the arm's self-motion (the null space of J, from numpy's SVD): the
+    pseudo-inverse's minimum-norm joint velocity. The rates are its absolute
+    values, so the signed solution is recovered by fitting the path."""
+    V = np.array([0.0, 0.0, 0.8, 0.12, -0.2, -0.05])
+    s, path, rates = joint_rates_along(PLANT, FRAME_C, q, V, samples=32)
+    context = PLANT.CreateDefaultContext()
+    world = PLANT.world_frame()
+    from pydrake.multibody.tree import JacobianWrtVariable
+    for i in (0, 16, 31):
+        PLANT.SetPositions(context, path[i])
+        J = PLANT.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, FRAME_C,
+                                              np.zeros(3), world, world)
+        dq = (path[i + 1] - path[i]) / (s[i + 1] - s[i])       # the signed rate, midpoint
+        np.testing.assert_allclose(J @ dq, V, atol=2e-2 * np.linalg.norm(V))
+        n = np.linalg.svd(J)[2][-1]                            # the self-motion direction
+        assert abs(n @ dq) < 2e-2 * np.linalg.norm(dq)
+        np.testing.assert_allclose(np.abs(dq), rates[i], atol=0.05 * np.max(rates[i]))
+
+
+def test_the_predicted_path_ends_at_the_moves_goal():
+    """Integrated along dq/ds = Jbar V, the arm's forward kinematics (Drake's,
+    not the planner's) put C at the straight move's goal: 0.25 m across and
+    down, turned 0.6 rad about the vertical."""
+    X_start = _pose(Q1, FRAME_C)
+    dp = np.array([0.1, -0.2, -0.1])
+    R_turn = RotationMatrix.MakeZRotation(0.6)
+    _, path, _ = joint_rates_along(PLANT, FRAME_C, Q1, np.r_[0, 0, 0.6, dp], samples=32)
+    X_end = _pose(path[-1], FRAME_C)
+    np.testing.assert_allclose(X_end.translation(), X_start.translation() + dp, atol=2e-4)
+    R_goal = R_turn @ X_start.rotation()
+    assert np.linalg.norm(rotation_vector(R_goal.matrix() @ X_end.rotation().matrix().T)) < 1e-3
+
+
+def test_the_ramped_profiles_peak_speed_by_hand():
+    """Constant rates r: the peak is r over the cruise time, the ramps add
+    time, not speed (ramp_fraction cruises at 1 / C per tick). A ramp as long
+    as the move (R >= C: no cruise) peaks within its last tick, whose mean is
+    v (1 + (C / pi) sin(pi / C)) / 2 (the rise v/2 (u - C/pi sin(pi u / C))
+    from u = C - 1 to C). Rates rising
+    linearly in s without a ramp (C ticks of 1 / C each): the last tick's, at
+    its middle s = (C - 1/2) / C."""
+    s = np.linspace(0, 1, 5)
+    r = np.array([0.5, 1.0, 2.0, 0.0, 0.1, 0.2, 3.0])
+    C, dt = 400, 0.001
+    top = 0.5 * (1 + C / math.pi * math.sin(math.pi / C))
+    for ramp, share in ((0, 1.0), (150, 1.0), (400, top), (1000, top)):
+        np.testing.assert_allclose(peak_joint_speeds(s, np.tile(r, (5, 1)), C, ramp, dt),
+                                   share * r / (C * dt), rtol=1e-9)
+    linear = s[:, None] * r[None, :]
+    np.testing.assert_allclose(peak_joint_speeds(s, linear, C, 0, dt),
+                               r * (C - 0.5) / C / (C * dt), rtol=1e-9)
+
+
+def test_a_planned_time_without_a_ramp_is_the_largest_rate_over_the_speed():
+    """Without a ramp the progress is linear (1 / C per tick): joint j turns
+    at |dq_j/ds| / T, so the least whole number of ticks is
+    ceil(max_j max_s |dq_j/ds| / (margin v_j) / dt), or one tick less where
+    the largest rate is at an end of the path (the ticks' middles stop half a
+    tick short of it); nothing to move takes no time; the action is clipped as the sub-stepper clips it (0.6 m)."""
+    planner = JointSpeedPlanner(PLANT, FRAME_C, velocity_limits=ARM_VELOCITY_LIMITS,
+                                margin=0.9, max_translation=0.6, max_rotation=2.6,
+                                ramp_ticks=0, time_step=0.001)
+    action = np.array([0.0, 0.3, -0.1, 0.0, 0.0, 0.5])
+    _, _, rates = joint_rates_along(PLANT, FRAME_C, Q1, planner.displacement(action))
+    expected = math.ceil(np.max(rates / (0.9 * ARM_VELOCITY_LIMITS)) / 0.001) * 0.001
+    assert expected - 0.001 - 1e-12 <= planner.move_time(action, Q1) <= expected + 1e-12
+    assert planner.move_time(np.zeros(6), Q1) == 0.0
+    np.testing.assert_allclose(planner.displacement([0, 0.9, -0.3, 0, 0, 0.5]),
+                               [0, 0, 0.5, 0, 0.6 * 0.9 / math.hypot(0.9, 0.3),
+                                -0.6 * 0.3 / math.hypot(0.9, 0.3)], atol=1e-12)
+
+
+def test_the_planned_time_is_the_least_that_keeps_every_joint_within_the_margin():
+    """A transport-like move from a reaching posture (0.3 m across, down, a
+    turn): at the planned time the predicted peak of each joint is within its
+    share of the datasheet, one tick less exceeds it for some joint."""
+    planner = JointSpeedPlanner(PLANT, FRAME_C, velocity_limits=ARM_VELOCITY_LIMITS, margin=0.9,
+                                max_translation=0.6, max_rotation=2.6, ramp_ticks=150,
+                                time_step=0.001)
+    action = [-0.1, 0.28, -0.05, 0, 0, 0.7]
+    T = planner.move_time(action, Q1)
+    s, _, rates = joint_rates_along(PLANT, FRAME_C, Q1, planner.displacement(action))
+    ticks = round(T / 0.001)
+    assert np.all(peak_joint_speeds(s, rates, ticks, 150, 0.001) <= 0.9 * ARM_VELOCITY_LIMITS)
+    assert np.any(peak_joint_speeds(s, rates, ticks - 1, 150, 0.001) > 0.9 * ARM_VELOCITY_LIMITS)
+
+
+def _substepper_plan_ticks(move_time):
+    """Sub-set-points of the plan a 10 mm step starts at 10 per mm (1 ms each)."""
+    sub = TrajectorySubstepper(substeps_per_mm=10.0, max_translation=0.05, max_rotation=1.0)
+    context = sub.CreateDefaultContext()
+    sub.GetInputPort("action").FixValue(context, [0.01, 0, 0, 0, 0, 0])
+    sub.GetInputPort("X_WC").FixValue(context, RigidTransform())
+    if move_time is not None:
+        sub.GetInputPort("move_time").FixValue(context, [move_time])
+    sub.Hold(context, RigidTransform())
+    Simulator(sub, context).AdvanceTo(0.0005)        # the first tick starts the plan
+    return sub.plan(context).n
+
+
+def test_the_substepper_cruises_at_least_the_move_time():
+    """10 mm at 10 per mm: 100 sub-set-points; a move time of 0.5 s at 1 ms
+    each makes it 500; one shorter than the rate's 0.1 s leaves 100, and so
+    does an unconnected input."""
+    assert _substepper_plan_ticks(None) == 100
+    assert _substepper_plan_ticks(0.5) == 500
+    assert _substepper_plan_ticks(0.05) == 100
+    assert _substepper_plan_ticks(0.1004) == 101     # whole sub-set-points, rounded up
+
+
+def test_the_margin_is_a_share():
+    import dataclasses
+    for bad in (0.0, 1.2):
+        with pytest.raises(ValueError, match="joint_speed_margin"):
+            dataclasses.replace(PickAndPlaceConfig(), joint_speed_margin=bad).validate()
