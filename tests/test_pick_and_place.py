@@ -202,7 +202,9 @@ def test_joint_speeds_stay_within_the_datasheet(episode, seed, pose_error, yaw_e
     state stays within Franka's datasheet (2.175 rad/s for joints 1-4, 2.61
     rad/s for 5-7): the first fast version drove joint 7 to 3.3 rad/s (the
     hand's yaw against joint 1's turn), the second to 2.90 rad/s in seed 0's
-    transport with exact estimates."""
+    transport with exact estimates at a fixed 0.67 m/s (planned from the
+    predicted joint speeds, that transport keeps joint 7 at 0.89 of its
+    limit)."""
     config = dataclasses.replace(episode.config, pose_error=pose_error, yaw_error=yaw_error)
     fast = TaskEpisode("pick_and_place", config)
     peak = track_peak_arm_speed(fast)

@@ -106,7 +106,9 @@ class JointSpeedPlanner(LeafSystem):
         self._samples = int(samples)
         self._action = self.DeclareVectorInputPort("action", 6)
         self._state = self.DeclareVectorInputPort("panda_state", 14)
-        self.DeclareVectorOutputPort("move_time", 1, self._CalcMoveTime)
+        self.DeclareVectorOutputPort(
+            "move_time", 1, self._CalcMoveTime,
+            prerequisites_of_calc={self._action.ticket(), self._state.ticket()})
 
     def displacement(self, action) -> np.ndarray:
         """The move's spatial displacement V_WC (rotation vector rad,
