@@ -10,9 +10,11 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from diagrams.compliant import AddCompliantStack, ResetCompliant
 from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_motion_limits
+from diagrams.station import TOOL_FRAME
 from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.nut_bolt import GetNutAngle, NutBoltScene, SetNutAngle
+from systems.control.external_wrench_estimator import ExternalWrenchEstimator
 from systems.screw.screw_observer import ScrewObserver
 from systems.screw.screw_policy import ScrewPolicy, ScrewTuning
 
@@ -70,6 +72,11 @@ class ScrewConfig:
         need(0 < self.squeeze_force <= self.scenario.grasp.max_force, "squeeze_force",
              "must be in (0, FingerGrasp.max_force] N")
         need(self.seat_tolerance > 0, "seat_tolerance", "must be positive (rad)")
+        seat = self.policy.seat_torque
+        if not (seat is None or seat > self.scene.running_torque):
+            raise ValueError(f"ScrewConfig.policy.seat_torque = {seat!r}: must exceed the scene's "
+                             f"running_torque ({self.scene.running_torque} N m: the running "
+                             "thread would read as the seat) or be null")
         check_motion_limits(type(self).__name__, self.scenario)
         return self
 
@@ -125,6 +132,16 @@ def MakeScrew(config: ScrewConfig, meshcat=None) -> ScrewDiagram:
     builder.Connect(estimate.get_output_port(), policy.GetInputPort("nut_estimate"))
     builder.Connect(width.get_output_port(), policy.GetInputPort("finger_width"))
     builder.Connect(q7.get_output_port(), policy.GetInputPort("q7"))
+    # The seat detector's torque: the wrench on C from the arm's external joint
+    # torques (the plant's contact forces in simulation, the status's
+    # joint_torque_external on the hardware path). The nut is not carried: no
+    # load is subtracted.
+    wrench = builder.AddNamedSystem("wrench_estimator", ExternalWrenchEstimator(
+        controller.controller_plant(), TOOL_FRAME))
+    builder.Connect(station.GetOutputPort("panda_state"), wrench.GetInputPort("panda_state"))
+    builder.Connect(station.GetOutputPort("panda_contact_forces"),
+                    wrench.GetInputPort("tau_external"))
+    builder.Connect(wrench.GetOutputPort("F_C_W"), policy.GetInputPort("F_C_W"))
     builder.Connect(policy.GetOutputPort("action"), substepper.GetInputPort("action"))
     builder.Connect(policy.GetOutputPort("gripper_command"),
                     station.GetInputPort("gripper_command"))

@@ -245,7 +245,7 @@ CASES = {
     ScrewPolicy: (
         ScrewPolicy,
         {"X_WC": RigidTransform([0.4, 0, 0.3]), "nut_estimate": [0.5, 0.0, 0.05, 0.0],
-         "finger_width": [0.08], "q7": [0.0]},
+         "finger_width": [0.08], "q7": [0.0], "F_C_W": np.zeros(6)},
         {"action": 6, "gripper_command": 2, "phase": 1, "done": 1, "counts": 3},
         {("X_WC", "action"): True},
         lambda s, c: (s.GetOutputPort("phase").Eval(c)[0] == SCREW_APPROACH

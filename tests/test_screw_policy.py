@@ -47,9 +47,10 @@ class Driver:
         self.policy, self.nut, self.t = policy, nut, 0.0
         self.s = np.zeros(policy.CreateDefaultContext().get_discrete_state_vector().size())
 
-    def tick(self, p, yaw, width, q7, dt=0.001):
+    def tick(self, p, yaw, width, q7, dt=0.001, torque=0.0):
         self.t += dt
-        self.s = self.policy.next_state(self.s, self.t, X_WC(p, yaw), self.nut, width, q7)
+        self.s = self.policy.next_state(self.s, self.t, X_WC(p, yaw), self.nut, width, q7,
+                                        torque)
         return int(self.s[0])
 
     def action(self, p, yaw):
@@ -496,3 +497,155 @@ def test_the_shipped_tuning_touches_within_the_close_time():
 def test_touch_settings_are_checked(kwargs, words):
     with pytest.raises(ValueError, match=words):
         ScrewPolicy(**kwargs)
+
+
+# -- the seat detector (issue 23) ----------------------------------------------------
+# The thread's friction holds the torque the nut needs while it runs at the
+# scene's running torque (0.3 N m); seated, the hard stop takes what the pads
+# give. The shipped seat_torque, 0.6 N m, lies between. A hand-built thread
+# state: the nut a whole turn above its seat by the estimates (outside the
+# seat window's "a slip here is the seat" and the seat zone), so that only the
+# torque can tell the seat.
+SEAT_TORQUE = 0.6
+
+
+def _one_turn_up(seat_torque=SEAT_TORQUE):
+    nut = NUT.copy()
+    nut[2] = 0.021 + 0.0025 * 1.5                       # 1.5 turns above the seat
+    d = Driver(ScrewPolicy(seat_top_z=0.021, seat_torque=seat_torque), nut)
+    return d, _to_turn(d, grasp_z=nut[2] - 0.00725)
+
+
+def test_the_running_torque_keeps_turning_and_the_seat_torque_ends_the_turn():
+    d, grasp = _one_turn_up()
+    yaw = YAW_1 - 0.2
+    # The running thread: 0.3 N m, and just under the threshold: still turning.
+    assert d.tick(grasp, yaw, 0.0301, -yaw, torque=0.3) == TURN
+    assert d.tick(grasp, yaw - 0.01, 0.0301, -yaw + 0.01, torque=0.599) == TURN
+    # A torque the other way (the hand pushed back) is no seat either.
+    assert d.tick(grasp, yaw - 0.02, 0.0301, -yaw + 0.02, torque=-0.9) == TURN
+    # The hard stop: 0.91 N m (seed 0's first seated tick). The turn ends where
+    # the wrist is, 0.22 rad turned, counted as a turn, not a slip.
+    assert d.tick(grasp, yaw - 0.02, 0.0301, -yaw + 0.02, torque=0.91) == OPEN
+    np.testing.assert_allclose(d.s[5], 0.22, atol=1e-12)
+    assert d.s[7] == 0 and d.s[15] == 0
+    # Released and opened: the retreat, although the estimates put the seat a
+    # turn and a quarter below (a slip there would be regrasped).
+    _release(d, grasp, yaw - 0.02, 0.0301, -yaw + 0.02)
+    assert d.tick(grasp, yaw - 0.02, 0.05, 0.0, dt=0.3) == RETREAT
+
+
+def test_a_high_torque_outside_the_turn_is_not_the_seat():
+    # The squeeze presses on the nut before the turn (0.43 N m measured in a
+    # CLOSE of seed 0); in CLOSE even 1 N m is not read: the grasp goes on to TURN.
+    nut = NUT.copy()
+    nut[2] = 0.021 + 0.0025 * 1.5
+    d = Driver(ScrewPolicy(seat_top_z=0.021, seat_torque=SEAT_TORQUE), nut)
+    grasp = np.array([0.5, 0.0, nut[2] - 0.00725])
+    d.tick([0.4, 0.1, 0.2], 0.0, 0.05, 0.0)
+    d.tick(grasp + [0, 0, 0.03], YAW_1, 0.05, -YAW_1)
+    assert d.tick(grasp, YAW_1, 0.05, -YAW_1, torque=1.0) == CLOSE
+    assert d.tick(grasp, YAW_1, 0.0301, -YAW_1, dt=0.35, torque=1.0) == TURN
+
+
+def test_without_the_detector_the_torque_is_ignored():
+    d, grasp = _one_turn_up(seat_torque=None)
+    assert d.tick(grasp, YAW_1 - 0.2, 0.0301, -YAW_1 + 0.2, torque=5.0) == TURN
+    assert not d.policy.seat_felt(5.0)
+
+
+def test_toward_a_target_the_felt_seat_retreats_instead_of_turning_the_rest():
+    # A target of 1.5 turns beyond where the nut seats: short of the target after
+    # the release, a gripped turn would regrasp and turn the rest; a felt seat
+    # cannot be turned further: retreat.
+    d = Driver(ScrewPolicy(target_turns=1.5, seat_torque=SEAT_TORQUE))
+    grasp = _to_turn(d)
+    assert d.tick(grasp, YAW_1 - 0.5, 0.0301, -YAW_1 + 0.5, torque=1.2) == OPEN
+    _release(d, grasp, YAW_1 - 0.5, 0.0301, -YAW_1 + 0.5)
+    assert d.tick(grasp, YAW_1 - 0.5, 0.05, 0.0, dt=0.3) == RETREAT
+
+
+def test_the_seat_torque_is_read_from_the_wrench_port_in_a_simulator():
+    policy = ScrewPolicy(seat_top_z=0.021, seat_torque=SEAT_TORQUE)
+    d, grasp = _one_turn_up()
+    context = policy.CreateDefaultContext()
+    context.SetDiscreteState(d.s)
+    context.SetTime(d.t)
+    policy.GetInputPort("X_WC").FixValue(context, X_WC(grasp, YAW_1 - 0.2))
+    policy.GetInputPort("nut_estimate").FixValue(context, d.nut)
+    policy.GetInputPort("finger_width").FixValue(context, [0.0301])
+    policy.GetInputPort("q7").FixValue(context, [-YAW_1 + 0.2])
+    wrench = np.zeros(6)
+    wrench[2] = 0.3                         # about z_W: the running thread
+    wrench[5] = 5.0                         # a force along z_W is no torque
+    port = policy.GetInputPort("F_C_W")
+    port.FixValue(context, wrench)
+    simulator = Simulator(policy, context)
+    simulator.AdvanceTo(d.t + 0.0105)
+    assert policy.phase(context) == TURN
+    wrench[2] = 0.9
+    port.FixValue(context, wrench)
+    simulator.AdvanceTo(d.t + 0.0205)
+    assert policy.phase(context) == OPEN
+
+
+@pytest.mark.parametrize("value", [0.0, -0.5])
+def test_seat_torque_is_checked(value):
+    with pytest.raises(ValueError, match="seat_torque"):
+        ScrewPolicy(seat_torque=value)
+
+
+# -- joint 7's stop (issue 23) ----------------------------------------------------------
+def test_a_turning_step_stops_joint7_short_of_its_limit():
+    # HAND's margin 0.1 rad, the shipped stop margin 0.05: a step's set-point
+    # takes joint 7, were it to make all of the yaw, at most to 2.8973 - 0.05 =
+    # 2.8473 rad. At the first grasp q7 = -YAW_1: far from it, the 240-degree
+    # chunk goes in one step; 0.3 rad below the stop the step is 0.3 rad; past
+    # the stop, no yaw at all (the chunk ends at the budget, 2.7973, anyway).
+    d = Driver(ScrewPolicy(q7_stop_margin=0.05))
+    grasp = _to_turn(d)
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1), NUT, -YAW_1)[5],
+                               -CHUNK, atol=1e-12)
+    assert d.tick(grasp, YAW_1 - 1.0, 0.0301, 2.5473) == TURN
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT, 2.5473)[5],
+                               -0.3, atol=1e-12)
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT, 2.86)[5],
+                               0.0, atol=1e-12)
+    # Without q7 (outside the diagram) the action is the chunk's, as before.
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT)[5],
+                               -(CHUNK - 1.0), atol=1e-12)
+
+
+def test_the_stop_caps_only_the_turn():
+    # Turning back (counter-clockwise) lowers q7: no cap there, even with q7 at the stop.
+    nut = NUT.copy()
+    nut[2] = 0.021 + 0.0025 * 2.0                  # 2 turns up: a slip is regrasped
+    d = Driver(ScrewPolicy(seat_top_z=0.021), nut)
+    grasp = _to_turn(d, grasp_z=nut[2] - 0.00725)
+    assert d.tick(grasp, YAW_1 - 0.3, 0.0346, 2.86) == OPEN            # cammed open
+    _release(d, grasp, YAW_1 - 0.3, 0.0346, 2.86)
+    assert d.tick(grasp, YAW_1 - 0.3, 0.05, 2.86, dt=0.3) == TURN_BACK
+    a = d.policy.action(d.s, X_WC(grasp, YAW_1 - 0.3), nut, 2.86)
+    np.testing.assert_allclose(a[5], d.s[3] - (YAW_1 - 0.3), atol=1e-12)
+    assert a[5] > 0
+
+
+def test_the_action_follows_q7_in_a_context():
+    policy = ScrewPolicy()
+    d = Driver(policy)
+    grasp = _to_turn(d)
+    context = _context(d)
+    policy.GetInputPort("X_WC").FixValue(context, X_WC(grasp, YAW_1))
+    policy.GetInputPort("nut_estimate").FixValue(context, NUT)
+    policy.GetInputPort("q7").FixValue(context, [2.5473])
+    np.testing.assert_allclose(policy.GetOutputPort("action").Eval(context)[5], -0.3,
+                               atol=1e-12)
+    policy.GetInputPort("q7").FixValue(context, [2.6473])   # the cache follows q7
+    np.testing.assert_allclose(policy.GetOutputPort("action").Eval(context)[5], -0.2,
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("value", [0.0, 0.1, 0.2])           # HAND's q7_margin is 0.1
+def test_q7_stop_margin_is_checked(value):
+    with pytest.raises(ValueError, match="q7_stop_margin"):
+        ScrewPolicy(q7_stop_margin=value)

@@ -10,7 +10,8 @@ from arm_monitor import track_peak_arm_speed
 from diagrams.episode import TaskEpisode, run_episode
 from diagrams.screw import ScrewConfig
 from diagrams.scenario import WeldGrasp
-from models.scenes.nut_bolt import NutBoltScene
+from models.scenes.nut_bolt import GetNutAngle, NutBoltScene
+from systems.screw.screw_policy import TURN
 
 Q7_LIMIT = 2.8973       # panda_joint7 (rad)
 
@@ -26,6 +27,15 @@ def _config():
 def runs():
     episode = TaskEpisode("screw", _config())
     peak_speed = track_peak_arm_speed(episode)
+    arm_speed = episode.simulator.get_monitor()
+    plant = episode.task.stack.station.plant
+    ticks = []         # (time s, the policy's phase, the nut's true joint angle rad)
+
+    def monitor(root_context):
+        ticks.append((root_context.get_time(), episode.port("phase")[0],
+                      GetNutAngle(plant, plant.GetMyContextFromRoot(root_context))))
+        return arm_speed(root_context)
+    episode.simulator.set_monitor(monitor)
     q7, gaps = [], []
 
     def on_step(e, o, a, i):
@@ -37,9 +47,9 @@ def runs():
         gaps.append((X_goal.rotation().multiply(X.rotation().inverse()).ToAngleAxis().angle(),
                      np.linalg.norm(X_goal.translation() - X.translation())))
     first = run_episode(episode, None, 3, on_step=on_step)
-    speeds = peak_speed.copy()
+    speeds, seat = peak_speed.copy(), np.array(ticks)
     second = run_episode(episode, None, 3)
-    return first, second, np.array(q7), np.array(gaps), speeds
+    return first, second, np.array(q7), np.array(gaps), speeds, seat
 
 
 def test_a_seeded_episode_seats_the_nut(runs):
@@ -78,6 +88,19 @@ def test_a_weld_to_the_jointed_nut_is_refused():
                                                                    grasp=WeldGrasp()))
     with pytest.raises(ValueError, match="FingerGrasp"):
         bad.validate()
+
+
+def test_a_seat_torque_the_running_thread_reaches_is_refused():
+    # The scene's running torque is 0.3 N m: a detector at or below it would
+    # read the running thread as the seat.
+    config = _config()
+    for value in (0.3, 0.2):
+        bad = dataclasses.replace(config, policy=dataclasses.replace(config.policy,
+                                                                     seat_torque=value))
+        with pytest.raises(ValueError, match="seat_torque"):
+            bad.validate()
+    dataclasses.replace(config, policy=dataclasses.replace(config.policy,
+                                                           seat_torque=None)).validate()
 
 
 def test_each_step_starts_from_the_measured_pose(runs):
@@ -134,3 +157,19 @@ def test_the_pads_land_on_the_flats_softly():
         assert abs(q[-1] - 0.015) < 0.0003, q[-1]
         near = q[:-1] < 0.0155
         assert np.all(q[:-1][near] - q[1:][near] < 0.0003), (q[:-1] - q[1:])[near].max()
+
+
+def test_the_turn_ends_where_the_nut_seats(runs):
+    # The seat detector (issue 23): the last turn ends within 20 ms of the
+    # nut reaching its seat (its true joint angle within 1 mrad of 0, from the
+    # plant), not while the pads grind on over the seated nut (2.3 s on, in seed
+    # 0 of the shipped scenario, before the detector); the nut is then seated
+    # within the task's 0.02 rad.
+    t, phase, angle = runs[5].T
+    seated = np.flatnonzero(angle <= 1e-3)[0]
+    turning = np.flatnonzero(phase == TURN)
+    assert turning[0] < seated, "the nut seated before any turn"
+    last_turn_end = t[turning[-1]]
+    # (The stop pushes back a few ticks early: the joint limit is a compliant constraint.)
+    assert abs(last_turn_end - t[seated]) <= 0.020, (t[seated], last_turn_end)
+    assert abs(angle[turning[-1]]) < 0.02

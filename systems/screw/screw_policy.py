@@ -22,8 +22,11 @@ Phases (output ``phase``):
              right-hand thread) by one chunk, following the nut down by
              pitch x turned / 2 pi. Ends when the chunk is done, when joint 7
              reaches its budget, when the fingers are cammed open by the
-             hex's corners, or when the turn stalls (the nut stopped: seated,
-             or a slip).
+             hex's corners, when the turn stalls (the nut stopped: seated,
+             or a slip), or when the seat is felt: the external torque about
+             the bolt axis above ``seat_torque`` (the thread's friction holds
+             it at the running torque while the nut runs; the hard stop
+             takes more): then OPEN and RETREAT.
   OPEN       after a turn, first ``release_time`` with the pads still closed
              and the target at the measured pose (the yaw turned meanwhile
              counted), so that the controller lets go of the turn's lead
@@ -91,7 +94,8 @@ start there (the sub-stepper's ``continue_threshold`` 0, as diagrams/screw.py
 configures): continued from the last goal, a step adds the hand's lag to the
 goal, and while the nut resists the goal runs away (1.5 rad ahead at the
 seat, docs/screw.md); from the measured pose the lead is at most one step.
-Joint 7 is read only to keep the chunk in its range.
+Joint 7 is read to keep the chunk in its range and to cap each turning
+step's yaw short of joint 7's limit (``q7_stop_margin``).
 
 Ports (SI units; W the world frame, z up; C the fingertip centre frame on the
 hand, its axes the hand's):
@@ -99,7 +103,11 @@ hand, its axes the hand's):
           ``nut_estimate``  4: x, y, z of the nut's top centre in W (m), yaw of
                             its flat normal about z_W (rad), drawn at reset;
           ``finger_width``  1: distance between the finger pads (m);
-          ``q7``            1: measured panda_joint7 angle (rad).
+          ``q7``            1: measured panda_joint7 angle (rad);
+          ``F_C_W``         6: the external wrench on C in W (N m, then N;
+                            diagrams: the wrench estimator from the arm's
+                            external joint torques), its torque about z_W
+                            read while turning (the seat detector).
   outputs ``action``        6: dx, dy, dz (m), droll, dpitch, dyaw (rad) of C,
                             in W, for one learning step (unclipped);
           ``gripper_command`` 2: target width (m), max force per finger (N);
@@ -132,8 +140,8 @@ _NEXT_TURN_BACK, _NEXT_APPROACH, _NEXT_RETREAT = 0, 1, 2
 # Discrete state layout.
 (_PHASE, _T0, _YAW, _TARGET_YAW, _TURN_START, _TURNED, _REGRASPS, _SLIPS,
  _HX, _HY, _HZ, _NEXT, _PROGRESS_YAW, _PROGRESS_T, _YAW_CORRECTION, _STREAK,
- _RELEASING) = range(17)
-_STATE_SIZE = 17
+ _RELEASING, _SEAT_FELT) = range(18)
+_STATE_SIZE = 18
 
 
 def wrap_sixth(angle: float) -> float:
@@ -186,7 +194,8 @@ class ScrewTuning:
     (docs/throughput.md); the first version's (docs/screw.md) were open width
     0.05 m, a 240-degree chunk, close 0.3 s, open 0.2 s, stall 1.0 s, release
     0.4 s, every regrasp back to the lowest joint 7, no seat zone, q7 share 1,
-    no touch before the squeeze (issue 23 added it: ``touch_time``)."""
+    no touch before the squeeze (issue 23 added it: ``touch_time``), no seat
+    detector (issue 23: ``seat_torque``)."""
     grasp_depth: float = 0.00725
     approach_height: float = 0.03
     # 4 mm beyond the corners (34.6 mm): the least opening that clears them.
@@ -237,6 +246,26 @@ class ScrewTuning:
     #: the pads land at 0.1 mm a tick (0.1 m/s) and settle within 15 ms; 0: off.
     touch_time: float = 0.03
     touch_gap: float = 0.0005
+    #: The seat detector: in TURN, the external torque about the bolt axis on C
+    #: (``F_C_W``'s z, N m: the nut's resistance to the clockwise turn) above
+    #: ``seat_torque`` is the seat: the turn ends and the hand retreats. While
+    #: the nut runs, the thread's friction caps that torque at the scene's
+    #: running torque (0.3 N m; measured at most 0.308 in the turns of seed 0);
+    #: seated, the hard stop takes what the pads transmit (0.91 N m at the first
+    #: tick, up to 1.5 before they slip). Without it the hand turned on over the
+    #: seated nut, the pads slipping, until the stall rule ended the turn (2.3 s
+    #: later in seed 0; docs/hardware.md). Must exceed the scene's running
+    #: torque (diagrams.screw.ScrewConfig.validate); None: off.
+    seat_torque: float | None = 0.6
+    #: A turning step's yaw is capped so that joint 7, were it to make all of
+    #: it, would end the step ``q7_stop_margin`` (rad) inside its limit. The
+    #: turn ends when the measured q7 passes its budget (the limit less
+    #: ``q7_margin``), but the learning step under way runs on to its end (one
+    #: sub-stepper plan) at up to 2.33 rad/s: uncapped, seed 1's first turn
+    #: crossed the budget at 2.7985 rad and the rest of its step drove joint 7
+    #: into its limit, 2.8973 rad (the plant held it; on the hardware path the
+    #: command gate stopped the run: docs/hardware.md). Below ``q7_margin``.
+    q7_stop_margin: float = 0.05
 
 
 class ScrewPolicy(LeafSystem):
@@ -300,6 +329,14 @@ class ScrewPolicy(LeafSystem):
             raise ValueError(f"ScrewPolicy: touch_time = {t.touch_time}: must be below close_time "
                              f"({t.close_time} s), which it is part of")
         self._touch_time, self._touch_width = t.touch_time, across_flats - t.touch_gap
+        if t.seat_torque is not None and not t.seat_torque > 0:
+            raise ValueError(f"ScrewPolicy: seat_torque = {t.seat_torque}: must be positive "
+                             "(N m) or None")
+        self._seat_torque = t.seat_torque
+        if not 0 < t.q7_stop_margin < q7_margin:
+            raise ValueError(f"ScrewPolicy: q7_stop_margin = {t.q7_stop_margin}: must be in "
+                             f"(0, q7_margin = {q7_margin}) (rad)")
+        self._q7_stop = q7_limits[1] - t.q7_stop_margin
         self._flats, self._pitch, self._depth = across_flats, pitch, grasp_depth
         self._above, self._open_width = approach_height, open_width
         self._force, self._open_force = grasp_force, open_force
@@ -317,6 +354,7 @@ class ScrewPolicy(LeafSystem):
         self._nut = self.DeclareVectorInputPort("nut_estimate", 4)
         self._width = self.DeclareVectorInputPort("finger_width", 1)
         self._q7 = self.DeclareVectorInputPort("q7", 1)
+        self._wrench = self.DeclareVectorInputPort("F_C_W", 6)
         initial = np.zeros(_STATE_SIZE)
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0,
@@ -324,7 +362,8 @@ class ScrewPolicy(LeafSystem):
         ticket = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort(
             "action", 6, self._CalcAction,
-            prerequisites_of_calc=ticket | {self._X_WC.ticket(), self._nut.ticket()})
+            prerequisites_of_calc=ticket | {self._X_WC.ticket(), self._nut.ticket(),
+                                            self._q7.ticket()})
         self.DeclareVectorOutputPort("gripper_command", 2, self._CalcGripper,
                                      prerequisites_of_calc=ticket | {self.time_ticket()})
         self.DeclareVectorOutputPort(
@@ -396,16 +435,23 @@ class ScrewPolicy(LeafSystem):
             return hold + [0, 0, self._above], s[_TARGET_YAW]
         return hold, s[_TARGET_YAW]                       # CLOSE, OPEN
 
-    def action(self, s, X_WC, nut) -> np.ndarray:
+    def action(self, s, X_WC, nut, q7: float | None = None) -> np.ndarray:
+        """The learning step's displacement of C (see the ports); in TURN with
+        the measured ``q7`` (rad) given, its yaw capped at joint 7's stop
+        (``q7_stop_margin``)."""
         if int(s[_PHASE]) in (INIT, DONE):
             return np.zeros(6)
         yaw = self._yaw_now(s, X_WC)
         p, yaw_target = self.target(s, nut, yaw)
+        if q7 is not None and int(s[_PHASE]) == TURN:
+            # Clockwise (yaw falling) raises q7; joint 7 taking all of it is the worst case.
+            yaw_target = max(yaw_target, yaw - max(self._q7_stop - q7, 0.0))
         return np.concatenate([p - X_WC.translation(), tilt_correction(X_WC), [yaw_target - yaw]])
 
     def _CalcAction(self, context, output: BasicVector):
         output.SetFromVector(self.action(self._s(context), self._X_WC.Eval(context),
-                                         self._nut.Eval(context)))
+                                         self._nut.Eval(context),
+                                         float(self._q7.Eval(context)[0])))
 
     def gripper_command(self, s, t: float) -> list:
         """(target width m, force N) at time ``t`` (s) in state ``s``."""
@@ -484,8 +530,14 @@ class ScrewPolicy(LeafSystem):
         left = (self._nut_top_z(nut, s[_TURNED]) - self._seat_z) / self._pitch
         return left < self._seat_window
 
-    def next_state(self, s, t, X_WC, nut, width, q7) -> np.ndarray:
-        """The state after one tick at time ``t`` (s) with these inputs."""
+    def seat_felt(self, torque: float) -> bool:
+        """Whether the torque about the bolt axis on C (N m, +z_W: resisting
+        the clockwise turn) is the seat's: above ``seat_torque``."""
+        return self._seat_torque is not None and torque > self._seat_torque
+
+    def next_state(self, s, t, X_WC, nut, width, q7, torque: float = 0.0) -> np.ndarray:
+        """The state after one tick at time ``t`` (s) with these inputs
+        (``torque``: F_C_W's z, N m; read in TURN only)."""
         s = np.array(s, dtype=float)
         phase = int(s[_PHASE])
         if phase == INIT:
@@ -522,7 +574,7 @@ class ScrewPolicy(LeafSystem):
                 s[_NEXT] = _NEXT_RETREAT if s[_STREAK] >= 1 else _NEXT_TURN_BACK
                 self._enter(s, OPEN, t, X_WC, yaw)
         elif phase == TURN:
-            s = self._turn_step(s, t, X_WC, nut, width, q7, yaw)
+            s = self._turn_step(s, t, X_WC, nut, width, q7, yaw, torque)
         elif phase == OPEN and s[_RELEASING]:
             # Still closed: hold where the hand is, so that the next learning
             # step's set-point is the measured pose and the controller lets go
@@ -536,7 +588,7 @@ class ScrewPolicy(LeafSystem):
                 s[_RELEASING], s[_T0] = 0.0, t
                 # The lead let go, the nut may have turned back with the hand:
                 # short of a target number of turns, regrasp and turn the rest.
-                short = (self._target is not None and s[_STREAK] == 0
+                short = (self._target is not None and s[_STREAK] == 0 and not s[_SEAT_FELT]
                          and 2 * math.pi * self._target - s[_TURNED]
                          > FINAL_YAW_FRACTION * self._yaw_tol)
                 if short and int(s[_NEXT]) == _NEXT_RETREAT:
@@ -565,7 +617,7 @@ class ScrewPolicy(LeafSystem):
         return bool(self._target is not None and int(s[_PHASE]) == TURN
                     and s[_TURNED] + chunk >= 2 * math.pi * self._target - 1e-9)
 
-    def _turn_step(self, s, t, X_WC, nut, width, q7, yaw):
+    def _turn_step(self, s, t, X_WC, nut, width, q7, yaw, torque=0.0):
         if s[_PROGRESS_YAW] - yaw > self._stall_angle:             # still turning
             s[_PROGRESS_YAW], s[_PROGRESS_T] = yaw, t
         stalled = t - s[_PROGRESS_T] > self._stall_time
@@ -577,13 +629,15 @@ class ScrewPolicy(LeafSystem):
         arrived = (yaw <= s[_TARGET_YAW] + FINAL_YAW_FRACTION * self._yaw_tol if final
                    else abs(s[_TARGET_YAW] - yaw) < self._yaw_tol)
         finished = arrived or q7 >= self._q7_hi
-        if not (slipped or finished):
+        felt = self.seat_felt(torque)
+        if not (slipped or finished or felt):
             return s
         s[_TURNED] += s[_TURN_START] - yaw
         target_done = (self._target is not None
                        and s[_TURNED] >= 2 * math.pi * self._target - self._yaw_tol)
-        s[_STREAK] = s[_STREAK] + 1 if slipped else 0
-        seated = slipped and (self._seated(s, nut) or s[_STREAK] >= 2)
+        s[_STREAK] = s[_STREAK] + 1 if slipped and not felt else 0
+        s[_SEAT_FELT] = float(felt)
+        seated = felt or (slipped and (self._seated(s, nut) or s[_STREAK] >= 2))
         if slipped and not seated:
             s[_SLIPS] += 1
         s[_NEXT] = _NEXT_RETREAT if target_done or seated else _NEXT_TURN_BACK
@@ -592,8 +646,14 @@ class ScrewPolicy(LeafSystem):
         s[_RELEASING] = float(self._release > 0)
         return s
 
+    def _torque_z(self, context) -> float:
+        """F_C_W's z (N m), read only while turning."""
+        if int(self._s(context)[_PHASE]) != TURN:
+            return 0.0
+        return float(self._wrench.Eval(context)[2])
+
     def _Update(self, context, discrete_state):
         s = self.next_state(self._s(context), context.get_time(), self._X_WC.Eval(context),
                             self._nut.Eval(context), float(self._width.Eval(context)[0]),
-                            float(self._q7.Eval(context)[0]))
+                            float(self._q7.Eval(context)[0]), self._torque_z(context))
         discrete_state.set_value(self._state, s)
