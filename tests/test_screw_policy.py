@@ -597,23 +597,37 @@ def test_seat_torque_is_checked(value):
 
 # -- joint 7's stop (issue 23) ----------------------------------------------------------
 def test_a_turning_step_stops_joint7_short_of_its_limit():
-    # HAND's margin 0.1 rad, the shipped stop margin 0.05: a step's set-point
-    # takes joint 7, were it to make all of the yaw, at most to 2.8973 - 0.05 =
-    # 2.8473 rad. At the first grasp q7 = -YAW_1: far from it, the 240-degree
-    # chunk goes in one step; 0.3 rad below the stop the step is 0.3 rad; past
-    # the stop, no yaw at all (the chunk ends at the budget, 2.7973, anyway).
-    d = Driver(ScrewPolicy(q7_stop_margin=0.05))
-    grasp = _to_turn(d)
-    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1), NUT, -YAW_1)[5],
-                               -CHUNK, atol=1e-12)
-    assert d.tick(grasp, YAW_1 - 1.0, 0.0301, 2.5473) == TURN
-    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT, 2.5473)[5],
-                               -0.3, atol=1e-12)
-    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT, 2.86)[5],
+    # The shipped q7 share (0.82) and chunk (5.5 rad), the stop margin 0.05:
+    # a grasp at q7 = -1.0 plans min(5.5, (2.7973 + 1.0) / 0.82) = 4.6309 rad.
+    # Joint 7 in fact makes 0.9 of the yaw: at the planned end it would stand at
+    # -1.0 + 0.9 x 4.6309 = 3.168 rad, past its 2.8973 limit.
+    d = Driver(ScrewPolicy(q7_share=0.82, turn_chunk=5.5, q7_stop_margin=0.05))
+    grasp = _to_turn(d, q7=-1.0)
+    chunk = (2.7973 + 1.0) / 0.82
+    np.testing.assert_allclose(d.s[3], YAW_1 - chunk, atol=1e-9)
+    # 0.1 rad turned (below SHARE_MIN_TURN, 0.2): the planned share, 0.82; the
+    # cap (2.8473 + 0.91) / 0.82 = 4.582 rad is beyond the chunk's rest (4.5309).
+    assert d.tick(grasp, YAW_1 - 0.1, 0.0301, -0.91) == TURN
+    np.testing.assert_allclose(d.action(grasp, YAW_1 - 0.1)[5], -(chunk - 0.1), atol=1e-9)
+    np.testing.assert_allclose(
+        d.policy.action(d.s, X_WC(grasp, YAW_1 - 0.1), NUT, -0.91)[5], -(chunk - 0.1), atol=1e-9)
+    # 3.0 rad turned, q7 = -1.0 + 0.9 x 3.0 = 1.7: the measured share 0.9 caps the
+    # step at (2.8473 - 1.7) / 0.9 = 1.2748 rad (joint 7 then at 2.8473), short of
+    # the chunk's rest, 1.6309 rad.
+    assert d.tick(grasp, YAW_1 - 3.0, 0.0301, 1.7) == TURN
+    np.testing.assert_allclose(d.policy.share_now(d.s, YAW_1 - 3.0, 1.7), 0.9, atol=1e-12)
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 3.0), NUT, 1.7)[5],
+                               -(2.8473 - 1.7) / 0.9, atol=1e-9)
+    # Past the stop: no yaw at all (the budget, 2.7973, ends the turn anyway).
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 3.0), NUT, 2.86)[5],
                                0.0, atol=1e-12)
-    # Without q7 (outside the diagram) the action is the chunk's, as before.
-    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 1.0), NUT)[5],
-                               -(CHUNK - 1.0), atol=1e-12)
+    # A joint 7 making less than the planned share is capped at that share:
+    # q7 = -1.0 + 0.5 x 3.0 = 0.5, the cap (2.8473 - 0.5) / 0.82 = 2.8626 > 1.6309.
+    np.testing.assert_allclose(d.policy.share_now(d.s, YAW_1 - 3.0, 0.5), 0.82, atol=1e-12)
+    np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 3.0), NUT, 0.5)[5],
+                               -(chunk - 3.0), atol=1e-9)
+    # Without q7 (outside the diagram) the action is the chunk's.
+    np.testing.assert_allclose(d.action(grasp, YAW_1 - 3.0)[5], -(chunk - 3.0), atol=1e-9)
 
 
 def test_the_stop_caps_only_the_turn():

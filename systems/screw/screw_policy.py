@@ -140,8 +140,11 @@ _NEXT_TURN_BACK, _NEXT_APPROACH, _NEXT_RETREAT = 0, 1, 2
 # Discrete state layout.
 (_PHASE, _T0, _YAW, _TARGET_YAW, _TURN_START, _TURNED, _REGRASPS, _SLIPS,
  _HX, _HY, _HZ, _NEXT, _PROGRESS_YAW, _PROGRESS_T, _YAW_CORRECTION, _STREAK,
- _RELEASING, _SEAT_FELT) = range(18)
-_STATE_SIZE = 18
+ _RELEASING, _SEAT_FELT, _Q7_START) = range(19)
+_STATE_SIZE = 19
+# Joint 7's share of the yaw is measured over a turn once it has turned this
+# much (rad): over the first ticks the lag and the squeeze's settling dominate.
+SHARE_MIN_TURN = 0.2
 
 
 def wrap_sixth(angle: float) -> float:
@@ -257,14 +260,18 @@ class ScrewTuning:
     #: later in seed 0; docs/hardware.md). Must exceed the scene's running
     #: torque (diagrams.screw.ScrewConfig.validate); None: off.
     seat_torque: float | None = 0.6
-    #: A turning step's yaw is capped so that joint 7, were it to make all of
-    #: it, would end the step ``q7_stop_margin`` (rad) inside its limit. The
-    #: turn ends when the measured q7 passes its budget (the limit less
-    #: ``q7_margin``), but the learning step under way runs on to its end (one
-    #: sub-stepper plan) at up to 2.33 rad/s: uncapped, seed 1's first turn
-    #: crossed the budget at 2.7985 rad and the rest of its step drove joint 7
-    #: into its limit, 2.8973 rad (the plant held it; on the hardware path the
-    #: command gate stopped the run: docs/hardware.md). Below ``q7_margin``.
+    #: A turning step's yaw is capped so that joint 7, making the share of it
+    #: measured so far in the turn (at least ``q7_share``), would end the step
+    #: ``q7_stop_margin`` (rad) inside its limit. The turn ends when the
+    #: measured q7 passes its budget (the limit less ``q7_margin``), but the
+    #: learning step under way runs on to its end (one sub-stepper plan) at up
+    #: to 2.33 rad/s: uncapped, seed 1's first turn (joint 7 making 0.84 of the
+    #: yaw, not 0.82) crossed the budget at 2.7985 rad and the rest of its step
+    #: drove joint 7 into its limit, 2.8973 rad (the plant held it; on the
+    #: hardware path the command gate stopped the run: docs/hardware.md). Capped
+    #: so, the step still crosses the budget at speed (its end lies beyond it),
+    #: so that where the turn ends does not hang on a crossing at rest. Below
+    #: ``q7_margin``.
     q7_stop_margin: float = 0.05
 
 
@@ -444,8 +451,9 @@ class ScrewPolicy(LeafSystem):
         yaw = self._yaw_now(s, X_WC)
         p, yaw_target = self.target(s, nut, yaw)
         if q7 is not None and int(s[_PHASE]) == TURN:
-            # Clockwise (yaw falling) raises q7; joint 7 taking all of it is the worst case.
-            yaw_target = max(yaw_target, yaw - max(self._q7_stop - q7, 0.0))
+            # Clockwise (yaw falling) raises q7, by the share of the yaw.
+            yaw_target = max(yaw_target,
+                             yaw - max(self._q7_stop - q7, 0.0) / self.share_now(s, yaw, q7))
         return np.concatenate([p - X_WC.translation(), tilt_correction(X_WC), [yaw_target - yaw]])
 
     def _CalcAction(self, context, output: BasicVector):
@@ -530,6 +538,15 @@ class ScrewPolicy(LeafSystem):
         left = (self._nut_top_z(nut, s[_TURNED]) - self._seat_z) / self._pitch
         return left < self._seat_window
 
+    def share_now(self, s, yaw, q7) -> float:
+        """Joint 7's share of the yaw in this turn so far (its rise over the
+        clockwise turn, once ``SHARE_MIN_TURN`` is turned), at least
+        ``q7_share`` and at most 1."""
+        turned = self._turning(s, yaw)
+        if turned < SHARE_MIN_TURN:
+            return self._share
+        return min(max((q7 - s[_Q7_START]) / turned, self._share), 1.0)
+
     def seat_felt(self, torque: float) -> bool:
         """Whether the torque about the bolt axis on C (N m, +z_W: resisting
         the clockwise turn) is the seat's: above ``seat_torque``."""
@@ -565,7 +582,7 @@ class ScrewPolicy(LeafSystem):
                 s[_YAW_CORRECTION] += wrap_sixth(yaw - offset - self.nut_yaw(s, nut))
                 c = self.chunk(s, q7)
                 self._enter(s, TURN, t, X_WC, yaw)
-                s[_TURN_START], s[_TARGET_YAW] = yaw, yaw - c
+                s[_TURN_START], s[_TARGET_YAW], s[_Q7_START] = yaw, yaw - c, q7
                 s[_PROGRESS_YAW], s[_PROGRESS_T] = yaw, t
             elif elapsed >= self._close_timeout:                  # on the corners
                 # Right after a slip, the nut did not turn with the wrist: the
