@@ -196,7 +196,7 @@ def test_the_tool_pose_input_takes_a_rigid_transform_in_a_diagram():
 
 # -- the transitions, tick by tick (docs/testing.md, "seventh pass") ------------------
 # ``next_state`` is driven on hand-built states with the shipped tuning: open width 42 mm
-# (open from 39 mm), close 0.12 s, open 0.05 s, release 0.1 s, stall 0.3 s, close and
+# (open from 39 mm), close 0.12 s, open 0.2 s, release 0.1 s, stall 0.3 s, close and
 # retreat timeouts 3 s, slip 2 mm, straddle 28 mm, yaw tolerance 2 degrees. C stands at
 # the grasp point: the nut's top 26 mm less the grasp depth 7.25 mm.
 GRASP = (0.5, 0.0, 0.026 - 0.00725)
@@ -311,10 +311,10 @@ def test_the_open_phase_at_each_of_its_bounds():
     np.testing.assert_array_equal(_gripper(policy, s), [0.0, 40.0])
     s = _tick(policy, releasing, 0.1, 0.0)
     np.testing.assert_array_equal(_gripper(policy, s), [0.042, 20.0])
-    # open (42 mm) for open_time (0.05 s): the turn back, the third regrasp
+    # open (42 mm) for open_time (0.2 s): the turn back, the third regrasp
     opening = _state(PHASE=OPEN, T0=0.0, YAW=0.0, NEXT=sp._NEXT_TURN_BACK, REGRASPS=2)
-    assert _tick(policy, opening, 0.049, 0.0, width=0.042)[sp._PHASE] == OPEN
-    s = _tick(policy, opening, 0.05, 0.0, width=0.042)
+    assert _tick(policy, opening, 0.199, 0.0, width=0.042)[sp._PHASE] == OPEN
+    s = _tick(policy, opening, 0.2, 0.0, width=0.042)
     assert s[sp._PHASE] == sp.TURN_BACK
     np.testing.assert_allclose(_counts(policy, s, 0.0), [0.0, 3, 0])
 
@@ -328,12 +328,12 @@ def test_a_release_short_of_the_target_by_exactly_the_final_fraction_retreats():
                TURNED=2 * math.pi - 0.03125, NEXT=sp._NEXT_RETREAT)
     s = _tick(policy, s, 0.1, 0.0)
     assert s[sp._TURNED] == 2 * math.pi - 0.03125
-    s = _tick(policy, s, 0.2, 0.0, width=0.042)
+    s = _tick(policy, s, 0.31, 0.0, width=0.042)          # open_time 0.2 s after the release
     assert s[sp._PHASE] == sp.RETREAT
     # 1/16 rad short: a regrasp for the rest
     s = _state(PHASE=OPEN, T0=0.0, RELEASING=1.0, YAW=0.0, TURN_START=0.0,
                TURNED=2 * math.pi - 0.0625, NEXT=sp._NEXT_RETREAT)
-    s = _tick(policy, _tick(policy, s, 0.1, 0.0), 0.2, 0.0, width=0.042)
+    s = _tick(policy, _tick(policy, s, 0.1, 0.0), 0.31, 0.0, width=0.042)
     assert s[sp._PHASE] == sp.TURN_BACK
 
 

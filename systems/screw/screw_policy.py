@@ -211,7 +211,13 @@ class ScrewTuning:
     position_tolerance: float = 0.002
     yaw_tolerance: float = 0.03490658503988659      # 2 degrees
     close_time: float = 0.12
-    open_time: float = 0.05
+    #: After the release the fingers open within 0.05 s; the hand's status
+    #: comes every 0.1 s on the hardware path (franka_hand_driver), so an OPEN
+    #: that ended as soon as the width read open ended up to 0.1 s later there
+    #: than in the simulation (the rehearsal's trajectory drifted off by it,
+    #: docs/hardware.md). 0.2 s: both read open by then, the time decides.
+    #: (Issue 24's tuning had 0.05 s.)
+    open_time: float = 0.2
     slip_width: float = 0.002
     # Above the 0.2 s in which a learning step's speed ramps down, settles and
     # ramps up again with less than stall_angle of progress.
