@@ -589,7 +589,7 @@ def test_the_seat_torque_is_read_from_the_wrench_port_in_a_simulator():
     assert policy.phase(context) == OPEN
 
 
-@pytest.mark.parametrize("value", [0.0, -0.5])
+@pytest.mark.parametrize("value", [0.0, -0.5, math.inf, math.nan])
 def test_seat_torque_is_checked(value):
     with pytest.raises(ValueError, match="seat_torque"):
         ScrewPolicy(seat_torque=value)

@@ -342,9 +342,9 @@ class ScrewPolicy(LeafSystem):
             raise ValueError(f"ScrewPolicy: touch_time = {t.touch_time}: must be below close_time "
                              f"({t.close_time} s), which it is part of")
         self._touch_time, self._touch_width = t.touch_time, across_flats - t.touch_gap
-        if t.seat_torque is not None and not t.seat_torque > 0:
+        if t.seat_torque is not None and not 0 < t.seat_torque < math.inf:
             raise ValueError(f"ScrewPolicy: seat_torque = {t.seat_torque}: must be positive "
-                             "(N m) or None")
+                             "and finite (N m) or None")
         self._seat_torque = t.seat_torque
         if not 0 < t.q7_stop_margin < q7_margin:
             raise ValueError(f"ScrewPolicy: q7_stop_margin = {t.q7_stop_margin}: must be in "
