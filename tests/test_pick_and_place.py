@@ -173,6 +173,18 @@ def test_a_seeded_episode_succeeds_and_repeats_exactly(episode):
     assert a == b
 
 
+@pytest.mark.parametrize("seed", [4, 5, 6])
+def test_exact_estimates_in_the_regrip_keep_the_arm_stable(episode, seed):
+    """The shipped scenario (exact estimates) on the seeds where a faster set-point
+    (1.5 and 1.6 sub-set-points per mm: 0.67, 0.63 m/s) set the arm bouncing on joints
+    2 and 4 from the regrip's close until it went unstable in the turn (joint 1 at 53
+    times its speed limit, the episode at its horizon): each succeeds in the few
+    simulated seconds a pick-and-place takes."""
+    r = run_episode(episode, None, seed)
+    assert r["success"] and r["drop_steps"] == 0, r
+    assert r["sim_s"] < 5.0, r
+
+
 def test_a_dropped_object_is_a_failure():
     """Squeezed with 0.5 N per finger (friction 0.75: 0.75 N < its 3.3 N
     weight), the cube slides out of the hand when it is lifted."""
