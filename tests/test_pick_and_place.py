@@ -18,7 +18,7 @@ from models.scenes.pick_place import FOOT_RADIUS, PickPlaceScene
 from systems.control.finger_controller import FingerController
 from systems.pick_and_place.pick_place_policy import (APPROACH, CLOSE, DESCEND, REGRIP_CLOSE,
                                                       REGRIP_LOWER, REGRIP_OPEN, REGRIP_TURN, LIFT,
-                                                      PickPlacePolicy)
+                                                      RELEASE, PickPlacePolicy)
 from systems.control.pose_math import R_down, hand_yaw
 
 
@@ -140,6 +140,20 @@ def test_a_blocked_descent_closes_and_a_close_lifts_after_its_time():
     assert policy.GetOutputPort("gripper_command").Eval(ctx)[0] == 0.0    # closing
     assert _advance(policy, ctx, stuck, 0.015) == REGRIP_OPEN
     assert policy.GetOutputPort("gripper_command").Eval(ctx)[0] == 0.08   # opens again
+
+
+@pytest.mark.parametrize("phase", [CLOSE, REGRIP_OPEN, REGRIP_CLOSE, RELEASE])
+def test_a_timed_phase_holds_the_hand_still(phase):
+    """In the closes and opens the action is zero, wherever C is (a hold step of the
+    sub-stepper's fixed length), where a move toward the phase's target would
+    depend on a millimetre of C's height (the hardware path's 47-tick shift)."""
+    policy, ctx = _policy_context(phase)
+    off = RigidTransform(R_down(0.3), [0.51, 0.09, 0.02])       # 10 mm, 5 mm off the target
+    policy.GetInputPort("X_WC").FixValue(ctx, off)
+    np.testing.assert_array_equal(policy.GetOutputPort("action").Eval(ctx), np.zeros(6))
+    ctx.SetDiscreteState([REGRIP_TURN, 0])                      # a move: toward its target
+    a = policy.GetOutputPort("action").Eval(ctx)
+    np.testing.assert_allclose(a[:3], policy.target(ctx, REGRIP_TURN).translation() - off.translation())
 
 
 def test_the_regrip_opens_rises_turns_a_quarter_comes_down_and_closes():

@@ -35,8 +35,12 @@ class PickPlacePolicy(LeafSystem):
     (x, y, z of the object centre once placed; yaw): set at reset.
     Outputs: ``action`` (6: dx, dy, dz in m and roll, pitch, yaw in rad, world
     frame: the displacement of C toward the phase's target, for the
-    sub-stepper to clip), ``gripper_command`` (width m, force N), ``phase``,
-    ``done`` (1 in the last phase).
+    sub-stepper to clip; zero in the timed phases, the closes and opens,
+    where the hand holds still: steps of a fixed length there, so that the
+    move after a timed phase starts at the same step boundary whether C sat
+    a millimetre higher or lower, as on the hardware path, docs/hardware.md),
+    ``gripper_command`` (width m, force N), ``phase``, ``done`` (1 in the
+    last phase).
 
     Discrete state: (phase, ticks spent in it), updated every ``time_step``.
     With the hand pointing down its yaw is joint 1's angle (the arm turned
@@ -206,8 +210,12 @@ class PickPlacePolicy(LeafSystem):
 
     # -- outputs ----------------------------------------------------------
     def _CalcAction(self, context, output):
+        phase = self.phase(context)
+        if phase in self._ticks:                     # timed: hold still
+            output.SetFromVector(np.zeros(6))
+            return
         X_WC = self._X_WC.Eval(context)
-        X = self.target(context, self.phase(context))
+        X = self.target(context, phase)
         rpy = RollPitchYaw(X.rotation() @ X_WC.rotation().inverse()).vector()
         output.SetFromVector(np.concatenate([X.translation() - X_WC.translation(), rpy]))
 
