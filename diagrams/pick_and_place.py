@@ -23,19 +23,18 @@ from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
 
 def _default_scenario():
     # Each move in one step (the approach, the transport: up to 0.6 m) with
-    # cosine speed ramps of 150 ticks, the set-point at most 1.8 sub-set-points
-    # per mm (0.56 m/s, 5.8 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5
+    # cosine speed ramps of 150 ticks, the set-point at most 1.5 sub-set-points
+    # per mm (0.67 m/s, 7.0 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5
     # rad/s^2), within the Panda's datasheet (diagrams.scenario.
     # check_motion_limits); a move goes slower where the arm's predicted joint
-    # speeds need it (PickAndPlaceConfig.joint_speed_margin). At 1.5 per mm
-    # (0.67 m/s) exact estimates drove the arm unstable in the regrip (seeds 4
-    # and 5; at 1.6, seed 6), and without the planner joint 7 reached 1.11 of
-    # its speed limit (seed 0). The first version's 30 mm steps at 4 per mm
-    # without ramps (0.25 m/s, 250 deg/s: joint 7 at 3.11 rad/s) and larger
-    # steps without ramps (40 mm at 3 per mm) had driven the arm unstable
-    # (seeds 4 and 5).
+    # speeds need it (PickAndPlaceConfig.joint_speed_margin): at a fixed 0.67
+    # m/s joint 7 reached 1.11 of its speed limit (seed 0), and while the timed
+    # phases still moved the hand the arm went unstable in the regrip (seeds 4
+    # and 5). The first version's 30 mm steps at 4 per mm without ramps (0.25
+    # m/s, 250 deg/s: joint 7 at 3.11 rad/s) and larger steps without ramps
+    # (40 mm at 3 per mm) had driven the arm unstable (seeds 4 and 5).
     return Scenario(scene=PickPlaceScene(), grasp=FingerGrasp(),
-                    substepper=SubstepperConfig(substeps_per_mm=1.8, substeps_per_degree=8.5,
+                    substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=8.5,
                                                 ramp_ticks=150, max_translation=0.6,
                                                 max_rotation=math.radians(150),
                                                 continue_threshold=0.01))

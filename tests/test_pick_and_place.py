@@ -189,11 +189,12 @@ def test_a_seeded_episode_succeeds_and_repeats_exactly(episode):
 
 @pytest.mark.parametrize("seed", [4, 5, 6])
 def test_exact_estimates_in_the_regrip_keep_the_arm_stable(episode, seed):
-    """The shipped scenario (exact estimates) on the seeds where a faster set-point
-    (1.5 and 1.6 sub-set-points per mm: 0.67, 0.63 m/s) set the arm bouncing on joints
-    2 and 4 from the regrip's close until it went unstable in the turn (joint 1 at 53
-    times its speed limit, the episode at its horizon): each succeeds in the few
-    simulated seconds a pick-and-place takes."""
+    """The shipped scenario (exact estimates) on the seeds where, while the timed
+    phases still moved the hand, the shipped set-point (1.5 sub-set-points per mm,
+    0.67 m/s; seed 6 at 1.6) set the arm bouncing on joints 2 and 4 from the regrip's
+    close until it went unstable in the turn (joint 1 at 53 times its speed limit,
+    the episode at its horizon): each succeeds in the few simulated seconds a
+    pick-and-place takes."""
     r = run_episode(episode, None, seed)
     assert r["success"] and r["drop_steps"] == 0, r
     assert r["sim_s"] < 5.0, r

@@ -12,18 +12,19 @@ scenario:
     object_density: 2700.0
   substepper:
     # Each move in one step (the approach, the transport: up to 0.6 m), its
-    # set-point at most 0.56 m/s (1.8 sub-set-points per mm at 1 ms; the
+    # set-point at most 0.67 m/s (1.5 sub-set-points per mm at 1 ms; the
     # Panda's Cartesian limit is 1.7 m/s, models/panda.py, checked at load) and
     # 2.05 rad/s (8.5 per degree; 2.5 rad/s), with cosine speed ramps of 150
-    # ticks (5.8 m/s^2 and 21.5 rad/s^2 at most; the limits are 13 and 25).
+    # ticks (7.0 m/s^2 and 21.5 rad/s^2 at most; the limits are 13 and 25).
     # A move goes slower where the arm's predicted joint speeds need it
-    # (joint_speed_margin below). At 1.5 and 1.6 per mm (0.67, 0.63 m/s) the
-    # episodes met 4 s at 5 mm / 5 degree errors, but with this file's exact
-    # estimates the arm bounced on joints 2 and 4 from the regrip's close and
-    # went unstable in its turn: seeds 4 and 5 at 1.5, seed 6 at 1.6 of seeds
-    # 0-19 (docs/throughput.md). At 2.33 rad/s the regrip turn of seed 41 set
-    # off the arm's self-motion (joints 1, 3, 5) until joint 7 met its range's end.
-    substeps_per_mm: 1.8
+    # (joint_speed_margin below): at a fixed 0.67 m/s the transport of seed 0
+    # drove joint 7 to 1.11 of its speed limit. While the timed phases still
+    # moved the hand (before the policy held it still there), this speed set
+    # the arm bouncing from the regrip's close until it went unstable (seeds 4
+    # and 5). At 2.33 rad/s the regrip turn of seed 41 set off the arm's
+    # self-motion (joints 1, 3, 5) until joint 7 met its range's end
+    # (docs/throughput.md).
+    substeps_per_mm: 1.5
     substeps_per_degree: 8.5
     ramp_ticks: 150
     max_translation: 0.6
