@@ -4,8 +4,10 @@ module's docstrings describe it, the exported ports, the parameters each system 
 with (a config whose numbers all differ from the defaults, so that a dropped argument shows),
 the refusals, the seeded reset and one learning step's first tick, and the config helpers.
 
-Each diagram is built once per module (about 0.4 s each); the whole file runs in a few
-seconds. Expected values come from the docstrings and the geometry, written out here."""
+Each test builds its own diagrams (about 0.4 s each: a module fixture would be set up in the
+first test only, and mutmut, which maps each function to the tests that call it, would not
+run the others against its mutants); the whole file runs in about 10 s unloaded.
+Expected values come from the docstrings and the geometry, written out here."""
 
 import dataclasses
 import math
@@ -111,7 +113,7 @@ def search_actor(base, residual_scale):
 
 # --- the default (residual) diagram -------------------------------------------------
 
-@pytest.fixture(scope="module")
+@pytest.fixture   # per test: mutmut maps a function to the tests that run it (docs/testing.md)
 def default_task():
     return MakePegInHole(PegInHoleConfig())
 
@@ -164,7 +166,7 @@ def custom_config(**kwargs):
                            observation=ObservationConfig(wrench=True, tilt=True), **kwargs)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture   # per test: mutmut maps a function to the tests that run it (docs/testing.md)
 def custom_task():
     return MakePegInHole(custom_config())
 
@@ -467,7 +469,7 @@ def test_the_seeded_reset_puts_the_peg_in_the_box_and_tells_the_drawn_estimate()
         np.linalg.norm(u), abs=2e-6)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture   # per test: mutmut maps a function to the tests that run it (docs/testing.md)
 def constant_task():
     # the mixer in constant mode at lambda 0.5 (the residual weighs as much as the
     # nominal); the start over the block, 8 to 10 mm off the hole axis, above Pi1 (the

@@ -395,3 +395,55 @@ def test_without_a_release_time_the_fingers_open_as_the_turn_ends(release_time, 
     s = _tick(policy, _turning(), 0.1, -3.0)
     assert s[sp._PHASE] == OPEN
     np.testing.assert_array_equal(_gripper(policy, s), gripper)
+
+
+# -- the touch before the squeeze (issue 23; the eighth pass) ---------------------------------
+def test_the_touch_refusals_and_their_boundaries():
+    # touch_time >= 0 s, touch_gap in (0, across flats) m, touch_time below close_time
+    # (0.12 s shipped), each refused with the whole message
+    both = "ScrewPolicy: touch_time = {}, touch_gap = {}: must be >= 0 (s) and in (0, across_flats) (m)"
+    _refused(both.format(-0.01, 0.0005), touch_time=-0.01)
+    _refused(both.format(0.03, 0.0), touch_gap=0.0)
+    _refused(both.format(0.03, -0.001), touch_gap=-0.001)
+    _refused(both.format(0.03, 0.03), touch_gap=0.03)                    # the whole 30 mm
+    _refused(both.format(0.03, 0.032), touch_gap=0.032, across_flats=0.032, straddle_width=0.03,
+             open_width=0.05)
+    ScrewPolicy(touch_gap=0.0299)
+    ScrewPolicy(touch_time=0.0)
+    _refused("ScrewPolicy: touch_time = 0.12: must be below close_time (0.12 s), which it is part of",
+             touch_time=0.12)
+    _refused("ScrewPolicy: touch_time = 0.2: must be below close_time (0.15 s), which it is part of",
+             touch_time=0.2, close_time=0.15)
+    ScrewPolicy(touch_time=0.1199)
+
+
+def _gripper_at(policy, s, t):
+    c = policy.CreateDefaultContext()
+    c.SetDiscreteState(s)
+    c.SetTime(t)
+    return list(policy.GetOutputPort("gripper_command").Eval(c))
+
+
+def test_the_first_touch_time_of_a_close_commands_the_flats_less_the_touch_gap():
+    # shipped: 30 ms at 30 - 0.5 = 29.5 mm, at the grasp force (40 N); CLOSE entered at
+    # 0.5 s: touching at 0.5 and 0.5299 s, squeezing (width 0) from 0.53 s
+    policy = ScrewPolicy()
+    s = _state(PHASE=sp.CLOSE, T0=0.5)
+    assert _gripper_at(policy, s, 0.5) == pytest.approx([0.0295, 40.0], abs=1e-15)
+    assert _gripper_at(policy, s, 0.5299) == pytest.approx([0.0295, 40.0], abs=1e-15)
+    assert _gripper_at(policy, s, 0.53) == [0.0, 40.0]
+    assert _gripper_at(policy, s, 0.6) == [0.0, 40.0]
+    # 32 mm across flats, 2 mm gap, 50 N, 0.1 s: 30 mm until 0.1 s
+    policy = ScrewPolicy(across_flats=0.032, touch_gap=0.002, touch_time=0.1, grasp_force=50.0,
+                         straddle_width=0.03, open_width=0.05)
+    s = _state(PHASE=sp.CLOSE, T0=1.0)
+    assert _gripper_at(policy, s, 1.099) == pytest.approx([0.030, 50.0], abs=1e-15)
+    assert _gripper_at(policy, s, 1.1) == [0.0, 50.0]
+    # only CLOSE touches: a turn, a release and a new approach within 30 ms of their start
+    policy = ScrewPolicy()
+    assert _gripper_at(policy, _state(PHASE=sp.TURN, T0=0.5), 0.51) == [0.0, 40.0]
+    assert _gripper_at(policy, _state(PHASE=OPEN, T0=0.5, RELEASING=1.0), 0.51) == [0.0, 40.0]
+    assert _gripper_at(policy, _state(PHASE=OPEN, T0=0.5), 0.51) == [0.042, 20.0]
+    assert _gripper_at(policy, _state(PHASE=sp.APPROACH, T0=0.5), 0.51) == [0.042, 20.0]
+    # touch_time 0: the squeeze at once
+    assert _gripper_at(ScrewPolicy(touch_time=0.0), _state(PHASE=sp.CLOSE, T0=0.5), 0.5) == [0.0, 40.0]
