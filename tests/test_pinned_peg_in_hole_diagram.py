@@ -608,6 +608,12 @@ def test_the_bounds_of_the_task_config_themselves_are_valid():
     assert config.scene is config.scenario.scene
 
 
+def test_the_observation_config_is_validated_with_the_task():
+    with pytest.raises(ValueError, match="^" + re.escape(
+            "ObservationConfig.history = 0: must be an integer in [1, 64]") + "$"):
+        PegInHoleConfig(observation=ObservationConfig(history=0)).validate()
+
+
 def test_the_force_search_config_is_validated_with_the_task():
     with pytest.raises(ValueError, match="^" + re.escape("ForceSearchConfig.grid = 0.0: must be positive") + "$"):
         dataclasses.replace(PegInHoleConfig(), force_search=ForceSearchConfig(grid=0.0)).validate()

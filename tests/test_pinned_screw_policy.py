@@ -447,3 +447,16 @@ def test_the_first_touch_time_of_a_close_commands_the_flats_less_the_touch_gap()
     assert _gripper_at(policy, _state(PHASE=sp.APPROACH, T0=0.5), 0.51) == [0.042, 20.0]
     # touch_time 0: the squeeze at once
     assert _gripper_at(ScrewPolicy(touch_time=0.0), _state(PHASE=sp.CLOSE, T0=0.5), 0.5) == [0.0, 40.0]
+
+
+def test_the_phase_output_is_the_states_phase_and_done_only_in_done():
+    # the module docstring's output ``phase`` (1: INIT 0, APPROACH 1, ... DONE 8), ``done``
+    # (1 in DONE); read by the screw diagram's observers and the episode's records
+    policy = ScrewPolicy()
+    port = policy.GetOutputPort("phase")
+    assert port.size() == 1
+    for phase in range(9):
+        c = policy.CreateDefaultContext()
+        c.SetDiscreteState(_state(PHASE=phase, T0=0.25, YAW=0.3))
+        np.testing.assert_array_equal(port.Eval(c), [float(phase)])
+        np.testing.assert_array_equal(policy.GetOutputPort("done").Eval(c), [float(phase == 8)])
