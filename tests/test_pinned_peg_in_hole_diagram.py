@@ -148,7 +148,7 @@ def test_the_residual_diagram_holds_the_thesis_systems_and_no_others(default_tas
 # A scene, nominal policy, mixer and tolerance whose numbers all differ from the defaults
 # (and from each other), so that an argument dropped or swapped changes what the systems do.
 SCENE = dataclasses.replace(peg_hole_preset("tight"), block_xy=[0.6, 0.05], block_height=0.14,
-                            hole_depth=0.12)
+                            hole_depth=0.12, peg_diameter=0.04, hole_diameter=0.041)
 NOMINAL = NominalConfig(plane_height=0.013, align_radius=0.004, search_radius=0.024, step=0.007,
                         descend_step=0.016, touch_step=0.0025, touch_band=[0.0035, 0.0015],
                         diagonal_approach=True)
@@ -178,16 +178,23 @@ X_WH = RigidTransform([0.6, 0.05, 0.02])
 POINTS = [np.array(p) for p in (
     [-0.13, 0.04, 0.03], [-0.06, -0.02, 0.05], [0.015, 0.01, 0.14], [0.003, -0.002, 0.13],
     [0.0015, 0.001, 0.1205], [0.001, 0.0, 0.117], [0.0, 0.0005, 0.105], [0.02, 0.0, 0.1235],
-    [0.03, 0.03, 0.122], [0.0, 0.0, 0.05])]
+    [0.03, 0.03, 0.122], [0.0, 0.0, 0.05],
+    # each tells one of the config's numbers from its default: just above Pi1 at 0.12 +
+    # 0.01 m but below 0.12 + 0.013 m; 3.5 mm off the axis (aligned within 3 mm, not 4);
+    # 20 mm off the axis below Pi1 (in the search zone of 24 mm, not 20); in the touch band
+    # (3.5 mm below, 1.5 mm above the top) but not in (3, 2) and the other way round;
+    # between the block's keep-out squares for a 20 and a 25 mm peg (80 mm + r + 10 mm)
+    [-0.11, 0.0, 0.131], [0.0035, 0.0, 0.14], [0.02, 0.002, 0.05], [0.0, 0.0, 0.1168],
+    [0.0, 0.0, 0.1218], [-0.112, 0.0, 0.05], [-0.117, 0.0, 0.05])]
 
 
 def test_the_nominal_policy_takes_the_configs_numbers(custom_task):
     # NominalRegionPolicy from NominalConfig and the scene: the hole depth 0.12 m, the
-    # peg's radius 25 mm, the block's half width 80 mm (diagonal approach)
+    # peg's radius 20 mm, the block's half width 80 mm (diagonal approach)
     expected = NominalRegionPolicy(hole_depth=0.12, plane_height=0.013, align_radius=0.004,
                                    search_radius=0.024, step=0.007, descend_step=0.016,
                                    touch_step=0.0025, touch_band=(0.0035, 0.0015),
-                                   peg_radius=0.025, block_half_width=0.08)
+                                   peg_radius=0.02, block_half_width=0.08)
     for p in POINTS:
         got, want = outputs(custom_task.nominal, p_HP=p), outputs(expected, p_HP=p)
         for name in ("a_n", "region"):
@@ -201,7 +208,7 @@ def test_without_the_diagonal_approach_the_nominal_ignores_the_block():
     expected = NominalRegionPolicy(hole_depth=0.12, plane_height=0.013, align_radius=0.004,
                                    search_radius=0.024, step=0.007, descend_step=0.016,
                                    touch_step=0.0025, touch_band=(0.0035, 0.0015),
-                                   peg_radius=0.025, block_half_width=None)
+                                   peg_radius=0.02, block_half_width=None)
     differs = False
     for p in POINTS:
         got, want = outputs(task.nominal, p_HP=p), outputs(expected, p_HP=p)
@@ -215,7 +222,7 @@ def MakeNominalWithBlock():
     return NominalRegionPolicy(hole_depth=0.12, plane_height=0.013, align_radius=0.004,
                                search_radius=0.024, step=0.007, descend_step=0.016,
                                touch_step=0.0025, touch_band=(0.0035, 0.0015),
-                               peg_radius=0.025, block_half_width=0.08)
+                               peg_radius=0.02, block_half_width=0.08)
 
 
 def test_the_mixer_takes_the_configs_numbers_and_the_substeppers_limits(custom_task):
@@ -567,8 +574,9 @@ def test_observing_the_search_needs_the_wrench_the_tilt_and_one_observation(kwar
      "PegInHoleConfig.mixer = " + repr(MixerConfig(residual_scale=0.0)) + ": residual_scale must be in (0, 1]"),
     (dict(mixer=MixerConfig(residual_scale=1.01)),
      "PegInHoleConfig.mixer = " + repr(MixerConfig(residual_scale=1.01)) + ": residual_scale must be in (0, 1]"),
-    (dict(spiral=SpiralConfig(arc_step=0.0)), "PegInHoleConfig.spiral = " + repr(SpiralConfig(arc_step=0.0))
-     + ": pitch, arc_step, max_radius and inside_depth must be positive (m)"),
+    *[(dict(spiral=SpiralConfig(**{k: 0.0})), "PegInHoleConfig.spiral = " + repr(SpiralConfig(**{k: 0.0}))
+       + ": pitch, arc_step, max_radius and inside_depth must be positive (m)")
+      for k in ("pitch", "arc_step", "max_radius", "inside_depth")],
     (dict(spiral=SpiralConfig(lift=1.01)), "PegInHoleConfig.spiral = " + repr(SpiralConfig(lift=1.01))
      + ": lift must be in [-1, 1]"),
     (dict(spiral=SpiralConfig(lift=-1.01)), "PegInHoleConfig.spiral = " + repr(SpiralConfig(lift=-1.01))
@@ -585,6 +593,9 @@ def test_observing_the_search_needs_the_wrench_the_tilt_and_one_observation(kwar
     (dict(initial_min=[0.0, 0.0]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
     (dict(initial_max=[0.0, 0.0, 0.0, 0.0]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
     (dict(initial_min=[-0.1, 0.06, 0.0]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
+    # two values, each below the box's top: refused for the count alone
+    (dict(initial_min=[-0.2, -0.2]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
+    (dict(initial_max=[0.2, 0.2]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
 ])
 def test_each_refusal_of_the_task_config(changes, message):
     if "horizon" in changes:
@@ -600,7 +611,7 @@ def test_the_bounds_of_the_task_config_themselves_are_valid():
     c = dataclasses.replace(PegInHoleConfig(), success_tolerance=0.1, hole_xy_error=0.05,
                             hole_yaw_error=math.pi, mixer=MixerConfig(residual_scale=1.0),
                             spiral=SpiralConfig(lift=-1.0), initial_min=[0.0, 0.0, 0.0],
-                            initial_max=[0.0, 0.0, 0.0], policy="force_search")
+                            initial_max=[0.0, 0.0, 0.0], policy="force_search", horizon=1)
     assert c.validate() is c
     assert dataclasses.replace(c, spiral=SpiralConfig(lift=1.0), hole_xy_error=0.0,
                                hole_yaw_error=0.0).validate()
@@ -622,6 +633,7 @@ def test_the_force_search_config_is_validated_with_the_task():
 def test_the_squeeze_of_a_friction_grasp_is_at_most_its_force_limit():
     scenario = Scenario(scene=PegHoleScene(), grasp=FingerGrasp(max_force=50.0))
     assert PegInHoleConfig(scenario=scenario, squeeze_force=50.0).validate()
+    assert PegInHoleConfig(scenario=scenario, squeeze_force=0.5).validate()    # any positive
     for bad in (0.0, 50.01):
         with pytest.raises(ValueError, match="^" + re.escape(
                 f"PegInHoleConfig.squeeze_force = {bad!r}: must be in (0, FingerGrasp.max_force] N") + "$"):
@@ -637,6 +649,7 @@ def test_the_estimate_is_a_vector_of_four():
     assert PegInHoleEstimate.from_vector(np.array([1, 2, 3, 4])) == PegInHoleEstimate(1.0, 2.0, 3.0, 4.0)
     assert type(PegInHoleEstimate.from_vector([1, 2, 3, 4]).dx) is float
     assert PegInHoleEstimate().vector().tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert PegInHoleEstimate(1, 2, 3, 4).vector().dtype == np.float64      # ints given
 
 
 def test_the_initial_position_is_drawn_in_the_true_hole_frame():
@@ -705,6 +718,10 @@ def test_configure_replaces_only_what_it_is_given():
         preset="thesis")
     assert t.scene.friction == 1.0 and t.scene.top_contact == "hydroelastic"
     assert t.scene.wall_contact == "point" and t.scene.hole_diameter == 0.06
+    w = pih.Configure(dataclasses.replace(base, scenario=dataclasses.replace(
+        base.scenario, scene=dataclasses.replace(base.scene, wall_contact="hydroelastic"))),
+        preset="tight")
+    assert w.scene.wall_contact == "hydroelastic" and w.scene.hole_diameter == pytest.approx(0.051)
     # the friction grasp of a friction config is kept (its own settings), weld replaces it
     f = dataclasses.replace(base, scenario=dataclasses.replace(base.scenario, grasp=FingerGrasp(stiffness=2500.0)))
     assert pih.Configure(f, grasp="friction").scenario.grasp.stiffness == 2500.0
@@ -724,6 +741,7 @@ def test_the_names_of_the_grasp_and_the_preset():
     assert pih.PresetName(dataclasses.replace(peg_hole_preset("tight"), friction=1.0,
                                               top_contact="hydroelastic")) == "tight"
     assert pih.PresetName(dataclasses.replace(PegHoleScene(), hole_diameter=0.055)) == "custom"
+    assert pih.PresetName(dataclasses.replace(PegHoleScene(), wall_contact="hydroelastic")) == "thesis"
 
 
 def test_observing_takes_the_actors_observation():
@@ -739,3 +757,30 @@ def test_observing_takes_the_actors_observation():
     with pytest.raises(ValueError, match="history"):
         pih.Observing(config, actor(history=70))
     assert config.observation == ObservationConfig()               # a copy
+
+
+def test_the_decayed_mixer_takes_the_configs_decay_scale():
+    # decayed mode: in region III lambda = clip(||p_HP|| / decay_scale, lambda_min, 1):
+    # at 22 mm from H with 0.11 m, 0.2; with the default 0.13 m it would be 0.169
+    config = dataclasses.replace(custom_config(), mixer=dataclasses.replace(MIXER, mode="decayed"))
+    mixer = MakePegInHole(config).mixer
+    got = outputs(mixer, p_HP=[0.0, 0.0, 0.022], a_n=np.zeros(6), a_l=np.zeros(6), region=[3.0])
+    # below the inserted height (0.108 m): the nominal alone
+    assert got["lambda"][0] == 1.0
+    got = outputs(mixer, p_HP=[0.0, 0.0, 0.11], a_n=np.zeros(6), a_l=np.zeros(6), region=[3.0])
+    assert got["lambda"][0] == 1.0                                  # 0.11 / 0.11
+    config = dataclasses.replace(config, mixer=dataclasses.replace(config.mixer, inserted_depth=0.0))
+    mixer = MakePegInHole(config).mixer
+    got = outputs(mixer, p_HP=[0.0, 0.0, 0.022], a_n=np.zeros(6), a_l=np.zeros(6), region=[3.0])
+    assert got["lambda"][0] == pytest.approx(0.2, abs=1e-15)
+
+
+def test_with_meshcat_the_diagram_draws_the_scene_and_its_contacts():
+    from pydrake.geometry import Meshcat
+    meshcat = Meshcat()
+    task = MakePegInHole(PegInHoleConfig(), meshcat=meshcat)
+    assert task.visualizer is not None
+    names = {s.get_name() for s in task.diagram.GetSystems()}
+    assert any("meshcat" in n.lower() or "visualizer" in n.lower() for n in names - {
+        "station", "controller", "substepper", "peg_true_pose", "observer", "nominal_policy", "mixer"})
+    assert edges(task.diagram) >= STACK | LOOP
