@@ -30,7 +30,6 @@ from models.scenes.peg_hole import PegHoleScene, peg_hole_preset
 from systems.control.external_wrench_estimator import ExternalWrenchEstimator
 from systems.peg_in_hole.lambda_mixer import LambdaMixer
 from systems.peg_in_hole.nominal_region_policy import NominalRegionPolicy
-from systems.peg_in_hole.peg_hole_observer import PegHoleObserver
 
 # The connections of every task diagram's compliant stack (diagrams.compliant), which the
 # peg diagram keeps: the arm's state to the controller, its torque to the arm, the
