@@ -13,7 +13,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import InputPortIndex, OutputPortIndex
+from pydrake.math import RotationMatrix
+from pydrake.systems.framework import OutputPortIndex
 
 from diagrams import pick_and_place as pp
 from diagrams.pick_and_place import MakePickAndPlace, PickAndPlaceConfig, PickAndPlaceEstimate
@@ -245,16 +246,27 @@ def test_the_seeded_reset_lays_out_the_scene_and_tells_the_estimate():
     pc = plant.GetMyContextFromRoot(ctx)
     X_O = plant.EvalBodyPoseInWorld(pc, task.stack.station.scene.object_body)
     np.testing.assert_allclose(X_O.translation(), p_WO, atol=1e-15)
+    np.testing.assert_allclose(X_O.rotation().matrix(), RotationMatrix.MakeZRotation(yaws[0]).matrix(),
+                               atol=1e-12)                       # upright, at the first yaw
     for i, xy, yaw in ((a, start, yaws[2 + a]), (b, target, yaws[2 + b])):
         X = plant.EvalBodyPoseInWorld(pc, task.stack.station.scene.fixtures[i])
         np.testing.assert_allclose(X.translation(), [xy[0], xy[1], 0.5 * h[i]], atol=1e-15)
-        assert math.atan2(X.rotation().matrix()[1, 0], X.rotation().matrix()[0, 0]) == \
-            pytest.approx(yaw, abs=1e-12)
+        np.testing.assert_allclose(X.rotation().matrix(), RotationMatrix.MakeZRotation(yaw).matrix(),
+                                   atol=1e-12)                   # upright, at its own yaw
     # the observer's truth: the target where it was drawn, so the object there is placed
     rec = pp.PickAndPlaceRecord(task, ctx)
     assert rec["final_phase"] == "approach"                       # the first phase (PHASES[0])
     assert rec["final_distance_m"] == pytest.approx(math.dist(p_WO, p_WT), abs=1e-9)
     assert type(rec["final_tilt_rad"]) is float and rec["final_tilt_rad"] == pytest.approx(0.0, abs=1e-9)
+    # the observer's truth holds the target's yaw and the fixtures' positions at reset
+    obs = task.observer
+    oc = obs.GetMyContextFromRoot(ctx)
+    values = [oc.get_numeric_parameter(k).get_value() for k in range(oc.num_numeric_parameter_groups())]
+    assert any(np.allclose(v, p_WT + [yaws[1]], atol=1e-15) for v in values if v.size == 4)
+    fixture_p = np.concatenate([[start[0], start[1], 0.5 * h[a]] if i == a else
+                                [target[0], target[1], 0.5 * h[b]] for i in range(2)])
+    assert any(v.size == 6 and np.allclose(v, fixture_p, atol=1e-15) for v in values)
+    assert obs.fixtures_standing(oc)
 
 
 def test_a_reset_on_the_table_parks_the_supports():
@@ -327,3 +339,54 @@ def test_a_demonstration_lays_out_the_truth_and_tells_its_estimate():
     # close on the table: kept on the table
     table = _demo(0.45, -0.1, 0.025, 0.0, 0.5, -0.05, 0.025, 0.0)
     assert pp.FromDemonstration(config, table)[1]["layout"][3:] == (None, None)
+
+
+def test_a_weld_grasp_is_refused():
+    from diagrams.scenario import WeldGrasp
+    c = PickAndPlaceConfig()
+    with pytest.raises(ValueError, match="^" + re.escape(
+            "PickAndPlaceConfig.scenario.grasp must be a !FingerGrasp") + "$"):
+        dataclasses.replace(c, scenario=dataclasses.replace(c.scenario, grasp=WeldGrasp())).validate()
+
+
+def _numbers(system):
+    return {k: v for k, v in vars(system).items() if isinstance(v, (float, int, dict))}
+
+
+def test_the_policy_takes_the_configs_numbers():
+    # a config of other numbers, and a 2 ms plant step: the policy built with them written
+    # out; its reference yaw is the home yaw plus joint 7's home angle (0.785398 rad: the
+    # yaw at which joint 7 is mid-range, the hand yaw falling as joint 7 rises)
+    from systems.control.pose_math import hand_yaw
+    from systems.pick_and_place.pick_place_policy import PickPlacePolicy
+    import copy
+    c = PickAndPlaceConfig()
+    plant_config = copy.deepcopy(c.scenario.plant_config)
+    plant_config.time_step = 0.002
+    c = dataclasses.replace(c, approach_height=0.07, squeeze_force=35.0, close_time=0.12,
+                            release_time=0.06, scenario=dataclasses.replace(
+                                c.scenario, plant_config=plant_config))
+    task = MakePickAndPlace(c)
+    cplant = task.stack.controller.controller_plant()
+    home = hand_yaw(cplant.GetFrameByName("C").CalcPoseInWorld(cplant.CreateDefaultContext()).rotation())
+    expected = PickPlacePolicy(reference_yaw=home + 0.785398, home_yaw=home, approach_height=0.07,
+                               squeeze_force=35.0, close_time=0.12, release_time=0.06,
+                               time_step=0.002)
+    assert _numbers(task.policy) == _numbers(expected)
+    assert task.policy.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == 0.002
+    assert abs(home - (home + 0.785398)) > 0.7         # the two yaws differ
+
+
+def test_a_demonstrations_target_takes_the_other_support_and_close_supports_go():
+    config = PickAndPlaceConfig()
+    # both demonstrated on the higher support (object centre 85 mm): the target takes the
+    # nearest other, support 0 (55 mm)
+    both = _demo(0.45, -0.1, 0.086, 0.0, 0.6, 0.15, 0.086, 0.0)
+    assert pp.FromDemonstration(config, both)[1]["layout"][3:] == (1, 0)
+    # exactly min_separation apart (0.15 m in y): far enough, as draw_layout's rule
+    apart = _demo(0.5, 0.0, 0.056, 0.0, 0.5, 0.15, 0.086, 0.0)
+    assert pp.FromDemonstration(config, apart)[1]["layout"][3:] == (0, 1)
+    # closer, with one support only (at the start, or at the target): both on the table
+    for z0, z1 in ((0.056, 0.025), (0.025, 0.056)):
+        one = _demo(0.45, -0.1, z0, 0.0, 0.5, -0.05, z1, 0.0)
+        assert pp.FromDemonstration(config, one)[1]["layout"][3:] == (None, None)
