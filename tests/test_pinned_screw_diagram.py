@@ -230,3 +230,48 @@ def test_a_demonstration_moves_the_bolt_and_sets_the_target():
     assert c.target_turns is None
     c, _ = sc.FromDemonstration(config, SimpleNamespace(end=end(0.5, 0.0), turns=0.999))
     assert c.target_turns == 0.999
+
+
+def test_the_observer_ticks_at_the_plant_step_and_the_limits_name_the_config():
+    task = MakeScrew(_other_config())
+    assert task.observer.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == 0.002
+    c = ScrewConfig()
+    fast = dataclasses.replace(c.scenario, substepper=dataclasses.replace(
+        c.scenario.substepper, substeps_per_mm=0.2))              # 5 m/s
+    with pytest.raises(ValueError, match=r"^ScrewConfig\.scenario\.substepper\."):
+        dataclasses.replace(c, scenario=fast).validate()
+
+
+def test_the_policy_takes_the_scenes_flats_and_pitch():
+    # a 32 mm nut on a 2 mm thread: the policy's touch width 32 - 0.5 mm, its follow-down
+    # 2 mm a turn (the seat 21 mm up as before)
+    c = ScrewConfig()
+    scene = dataclasses.replace(c.scene, across_flats=0.032, pitch=0.002)
+    task = MakeScrew(dataclasses.replace(c, scenario=dataclasses.replace(c.scenario, scene=scene)))
+    expected = ScrewPolicy(across_flats=0.032, pitch=0.002, seat_top_z=0.021)
+    assert task.pitch == 0.002
+    for k, v in _numbers(expected).items():
+        got = _numbers(task.policy)[k]
+        assert got == (pytest.approx(v, abs=1e-9) if isinstance(v, float) else v), k
+
+
+def test_the_record_reads_the_counts_and_the_thread_relation():
+    # after the reset, the policy's count set by hand to 1 turn, 3 regrasps, 2 slips (in
+    # OPEN: no chunk under way), and the nut turned half a turn down: it advanced half a
+    # pitch (1.25 mm), so the thread relation holds: |advance - pitch x turns| = 0
+    config = ScrewConfig()
+    task = MakeScrew(config)
+    ctx = task.diagram.CreateDefaultContext()
+    drawn = sc.ResetScrew(task, config, ctx, np.random.default_rng(4))
+    from systems.screw import screw_policy as sp
+    pcx = task.policy.GetMyMutableContextFromRoot(ctx)
+    s = np.zeros(pcx.get_discrete_state_vector().size())
+    s[sp._PHASE], s[sp._TURNED], s[sp._REGRASPS], s[sp._SLIPS] = sp.OPEN, 2 * math.pi, 3, 2
+    pcx.SetDiscreteState(s)
+    plant = task.stack.station.plant
+    sc.SetNutAngle(plant, plant.GetMyMutableContextFromRoot(ctx), drawn["start_angle_rad"] - math.pi)
+    rec = sc.ScrewRecord(task, ctx, drawn)
+    assert rec["wrist_count_turns"] == 1.0 and rec["regrasps"] == 3 and rec["slips"] == 2
+    assert rec["turns"] == pytest.approx(0.5, abs=1e-12)
+    assert rec["advance_m"] == pytest.approx(0.00125, abs=1e-9)
+    assert rec["thread_relation_error_m"] == pytest.approx(0.0, abs=1e-9)
