@@ -51,6 +51,10 @@ TASK = {
     "observer.X_WC <- controller.X_WC",
     "observer.gripper_state <- station.gripper_state",
     "observer.phase <- pick_place_policy.phase",
+    # the move's time planned from the arm's predicted joint speeds
+    "joint_speed_planner.action <- pick_place_policy.action",
+    "joint_speed_planner.panda_state <- station.panda_state",
+    "substepper.move_time <- joint_speed_planner.move_time",
 }
 
 
@@ -83,10 +87,12 @@ def test_with_meshcat_the_diagram_has_its_visualizer():
 
 
 def test_the_default_scenario_moves_each_step_within_the_datasheet():
-    # the docstring's numbers: 1.8 sub-set-points per mm, 8.5 per degree, 150-tick ramps,
-    # a whole move (up to 0.6 m, 150 degrees) in one step, continue within 10 mm
+    # the docstring's numbers: 1.5 sub-set-points per mm, 8.5 per degree, 150-tick ramps,
+    # a whole move (up to 0.6 m, 150 degrees) in one step, continue within 10 mm; each
+    # move's joints within 0.9 of their datasheet speeds
     s = PickAndPlaceConfig().scenario.substepper
-    assert (s.substeps_per_mm, s.substeps_per_degree, s.ramp_ticks) == (1.8, 8.5, 150)
+    assert (s.substeps_per_mm, s.substeps_per_degree, s.ramp_ticks) == (1.5, 8.5, 150)
+    assert PickAndPlaceConfig().joint_speed_margin == 0.9
     assert s.max_translation == 0.6 and s.max_rotation == pytest.approx(math.radians(150))
     assert s.continue_threshold == 0.01
     from diagrams.scenario import FingerGrasp

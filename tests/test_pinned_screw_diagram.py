@@ -53,7 +53,11 @@ def test_the_policy_turns_the_nut_and_the_observer_counts_it():
         "station.gripper_command <- screw_policy.gripper_command",
         "observer.nut_state <- station.object_state",
         "observer.nut_contact_torque <- station.object_contact_forces",
-        "observer.done <- screw_policy.done"}
+        "observer.done <- screw_policy.done",
+        # the seat felt: the external wrench from the joints' external torques
+        "wrench_estimator.panda_state <- station.panda_state",
+        "wrench_estimator.tau_external <- station.panda_contact_forces",
+        "screw_policy.F_C_W <- wrench_estimator.F_C_W"}
     assert d.num_input_ports() == 0
     outs = {}
     for n in range(d.num_output_ports()):
