@@ -255,8 +255,14 @@ def MakePhysicsFloor(config, record: EpisodeRecord, meshcat=None,
     builder.Connect(desired.get_output_port(), controller.get_input_port_desired_state())
     feedforward = None
     if floor.feedforward:
+        # A zero-order hold holds sample i on [t_i, t_i+1): the last tick's own
+        # sample needs a segment of its own (a hold of n samples has n - 1), else
+        # the last tick would take the one before it.
+        u_ff = Feedforward(controller, record).T
+        h = scenario.plant_config.time_step
         feedforward = builder.AddNamedSystem("recorded_feedforward", TrajectorySource(
-            PiecewisePolynomial.ZeroOrderHold(record.t, Feedforward(controller, record).T)))
+            PiecewisePolynomial.ZeroOrderHold(np.append(record.t, record.t[-1] + h),
+                                              np.hstack([u_ff, u_ff[:, -1:]]))))
         adder = builder.AddNamedSystem("actuation_sum", Adder(2, robot.num_actuated_dofs()))
         builder.Connect(controller.get_output_port_actuation(), adder.get_input_port(0))
         builder.Connect(feedforward.get_output_port(), adder.get_input_port(1))
