@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import torch
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import InputPortIndex, OutputPortIndex
 
+from diagram_wiring import edges, exported_inputs, exported_outputs
 from diagrams import peg_in_hole as pih
 from diagrams.peg_force_search import ForceSearchConfig
 from diagrams.peg_in_hole import (MakePegInHole, MixerConfig, NominalConfig, ObservationConfig,
@@ -66,27 +66,6 @@ OUTPUTS = {
     "tau": "controller.tau", "step_done": "substepper.step_done",
     "contact_results": "station.contact_results", "panda_state": "station.panda_state",
 }
-
-
-def edges(diagram) -> set:
-    return {f"{i.get_name()}.{i.get_input_port(j).get_name()} <- "
-            f"{o.get_name()}.{o.get_output_port(k).get_name()}"
-            for (i, j), (o, k) in diagram.connection_map().items()}
-
-
-def exported_inputs(diagram) -> dict:
-    return {diagram.get_input_port(n).get_name():
-            sorted(f"{s.get_name()}.{s.get_input_port(j).get_name()}"
-                   for s, j in diagram.GetInputPortLocators(InputPortIndex(n)))
-            for n in range(diagram.num_input_ports())}
-
-
-def exported_outputs(diagram) -> dict:
-    out = {}
-    for n in range(diagram.num_output_ports()):
-        s, j = diagram.get_output_port_locator(OutputPortIndex(n))
-        out[diagram.get_output_port(n).get_name()] = f"{s.get_name()}.{s.get_output_port(j).get_name()}"
-    return out
 
 
 def outputs(system, **inputs) -> dict:

@@ -14,26 +14,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
-from pydrake.systems.framework import OutputPortIndex
 
+from diagram_wiring import edges, exported_inputs, exported_outputs
 from diagrams import pick_and_place as pp
 from diagrams.pick_and_place import MakePickAndPlace, PickAndPlaceConfig, PickAndPlaceEstimate
 from diagrams.task_diagram import GetEstimate
-
-
-def edges(diagram) -> set:
-    return {f"{i.get_name()}.{i.get_input_port(j).get_name()} <- "
-            f"{o.get_name()}.{o.get_output_port(k).get_name()}"
-            for (i, j), (o, k) in diagram.connection_map().items()}
-
-
-def exported(diagram):
-    ins = {diagram.get_input_port(n).get_name() for n in range(diagram.num_input_ports())}
-    outs = {}
-    for n in range(diagram.num_output_ports()):
-        s, j = diagram.get_output_port_locator(OutputPortIndex(n))
-        outs[diagram.get_output_port(n).get_name()] = f"{s.get_name()}.{s.get_output_port(j).get_name()}"
-    return ins, outs
 
 
 STACK = {
@@ -63,7 +48,7 @@ def test_the_policy_drives_the_arm_and_the_fingers_and_the_observer_reads_the_sc
     d = task.diagram
     assert d.get_name() == "pick_and_place"
     assert edges(d) == STACK | TASK
-    ins, outs = exported(d)
+    ins, outs = set(exported_inputs(d)), exported_outputs(d)
     assert ins == set()                                   # the policy is inside
     assert outs == {
         "success": "observer.success", "done": "observer.done", "dropped": "observer.dropped",

@@ -13,19 +13,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import OutputPortIndex
 
+from diagram_wiring import edges, exported_outputs
 from diagrams import screw as sc
 from diagrams.screw import MakeScrew, ScrewConfig, ScrewEstimate
 from diagrams.task_diagram import GetEstimate
 from systems.screw.screw_observer import ScrewObserver
 from systems.screw.screw_policy import ScrewPolicy, ScrewTuning
-
-
-def edges(diagram) -> set:
-    return {f"{i.get_name()}.{i.get_input_port(j).get_name()} <- "
-            f"{o.get_name()}.{o.get_output_port(k).get_name()}"
-            for (i, j), (o, k) in diagram.connection_map().items()}
 
 
 STACK = {
@@ -59,11 +53,7 @@ def test_the_policy_turns_the_nut_and_the_observer_counts_it():
         "wrench_estimator.tau_external <- station.panda_contact_forces",
         "screw_policy.F_C_W <- wrench_estimator.F_C_W"}
     assert d.num_input_ports() == 0
-    outs = {}
-    for n in range(d.num_output_ports()):
-        s, j = d.get_output_port_locator(OutputPortIndex(n))
-        outs[d.get_output_port(n).get_name()] = f"{s.get_name()}.{s.get_output_port(j).get_name()}"
-    assert outs == {
+    assert exported_outputs(d) == {
         "success": "observer.success", "done": "observer.done", "reward": "observer.reward",
         "turns": "observer.turns", "peak_torque": "observer.peak_torque",
         "counts": "screw_policy.counts", "phase": "screw_policy.phase",

@@ -18,6 +18,7 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from systems.screw import screw_policy as sp
 from systems.screw.screw_policy import INIT, OPEN, TURN, ScrewPolicy, tilt_correction
+from screw_probe import gripper_at
 
 NUT = np.array([0.5, 0.0, 0.026, 0.2])       # top centre (m), yaw (rad)
 Q7_HIGH = 2.8973 - 0.1
@@ -417,36 +418,29 @@ def test_the_touch_refusals_and_their_boundaries():
     ScrewPolicy(touch_time=0.1199)
 
 
-def _gripper_at(policy, s, t):
-    c = policy.CreateDefaultContext()
-    c.SetDiscreteState(s)
-    c.SetTime(t)
-    return list(policy.GetOutputPort("gripper_command").Eval(c))
-
-
 def test_the_first_touch_time_of_a_close_commands_the_flats_less_the_touch_gap():
     # shipped: 30 ms at 30 - 0.5 = 29.5 mm, at the grasp force (40 N); CLOSE entered at
     # 0.5 s: touching at 0.5 and 0.5299 s, squeezing (width 0) from 0.53 s
     policy = ScrewPolicy()
     s = _state(PHASE=sp.CLOSE, T0=0.5)
-    assert _gripper_at(policy, s, 0.5) == pytest.approx([0.0295, 40.0], abs=1e-15)
-    assert _gripper_at(policy, s, 0.5299) == pytest.approx([0.0295, 40.0], abs=1e-15)
-    assert _gripper_at(policy, s, 0.53) == [0.0, 40.0]
-    assert _gripper_at(policy, s, 0.6) == [0.0, 40.0]
+    assert gripper_at(policy, s, 0.5) == pytest.approx([0.0295, 40.0], abs=1e-15)
+    assert gripper_at(policy, s, 0.5299) == pytest.approx([0.0295, 40.0], abs=1e-15)
+    assert gripper_at(policy, s, 0.53) == [0.0, 40.0]
+    assert gripper_at(policy, s, 0.6) == [0.0, 40.0]
     # 32 mm across flats, 2 mm gap, 50 N, 0.1 s: 30 mm until 0.1 s
     policy = ScrewPolicy(across_flats=0.032, touch_gap=0.002, touch_time=0.1, grasp_force=50.0,
                          straddle_width=0.03, open_width=0.05)
     s = _state(PHASE=sp.CLOSE, T0=1.0)
-    assert _gripper_at(policy, s, 1.099) == pytest.approx([0.030, 50.0], abs=1e-15)
-    assert _gripper_at(policy, s, 1.1) == [0.0, 50.0]
+    assert gripper_at(policy, s, 1.099) == pytest.approx([0.030, 50.0], abs=1e-15)
+    assert gripper_at(policy, s, 1.1) == [0.0, 50.0]
     # only CLOSE touches: a turn, a release and a new approach within 30 ms of their start
     policy = ScrewPolicy()
-    assert _gripper_at(policy, _state(PHASE=sp.TURN, T0=0.5), 0.51) == [0.0, 40.0]
-    assert _gripper_at(policy, _state(PHASE=OPEN, T0=0.5, RELEASING=1.0), 0.51) == [0.0, 40.0]
-    assert _gripper_at(policy, _state(PHASE=OPEN, T0=0.5), 0.51) == [0.042, 20.0]
-    assert _gripper_at(policy, _state(PHASE=sp.APPROACH, T0=0.5), 0.51) == [0.042, 20.0]
+    assert gripper_at(policy, _state(PHASE=sp.TURN, T0=0.5), 0.51) == [0.0, 40.0]
+    assert gripper_at(policy, _state(PHASE=OPEN, T0=0.5, RELEASING=1.0), 0.51) == [0.0, 40.0]
+    assert gripper_at(policy, _state(PHASE=OPEN, T0=0.5), 0.51) == [0.042, 20.0]
+    assert gripper_at(policy, _state(PHASE=sp.APPROACH, T0=0.5), 0.51) == [0.042, 20.0]
     # touch_time 0: the squeeze at once
-    assert _gripper_at(ScrewPolicy(touch_time=0.0), _state(PHASE=sp.CLOSE, T0=0.5), 0.5) == [0.0, 40.0]
+    assert gripper_at(ScrewPolicy(touch_time=0.0), _state(PHASE=sp.CLOSE, T0=0.5), 0.5) == [0.0, 40.0]
 
 
 def test_the_phase_output_is_the_states_phase_and_done_only_in_done():

@@ -11,6 +11,7 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
+from screw_probe import gripper_at
 from systems.screw.screw_policy import (APPROACH, CLOSE, DESCEND, DONE, INIT, OPEN, RETREAT,
                                         TURN, TURN_BACK, ScrewPolicy as _ScrewPolicy,
                                         choose_grasp_yaw)
@@ -449,14 +450,6 @@ def test_near_the_seat_a_step_turns_at_most_the_seat_step():
     np.testing.assert_allclose(a[5], -math.pi / 60, atol=1e-12)
 
 
-def _gripper_at(policy, s, t):
-    """The gripper command (width m, force N) of state ``s`` at time ``t`` (s)."""
-    c = policy.CreateDefaultContext()
-    c.SetDiscreteState(s)
-    c.SetTime(t)
-    return list(policy.GetOutputPort("gripper_command").Eval(c))
-
-
 def test_a_grasp_touches_the_flats_before_the_squeeze():
     # touch_time 0.05 s, touch_gap 1 mm: CLOSE entered at t0 commands 30 - 1 =
     # 29 mm at the grasp force (40 N) up to t0 + 0.05 s, then 0 (the squeeze);
@@ -468,10 +461,10 @@ def test_a_grasp_touches_the_flats_before_the_squeeze():
     assert d.tick(grasp, YAW_1, 0.05, -YAW_1) == CLOSE
     t0 = d.t
     for dt, width in ((0.0, 0.029), (0.049, 0.029), (0.05, 0.0), (0.2, 0.0)):
-        np.testing.assert_allclose(_gripper_at(d.policy, d.s, t0 + dt), [width, 40.0], atol=1e-12)
+        np.testing.assert_allclose(gripper_at(d.policy, d.s, t0 + dt), [width, 40.0], atol=1e-12)
     assert d.tick(grasp, YAW_1, 0.0301, -YAW_1, dt=0.29) == CLOSE         # 0.29 s < close_time
     assert d.tick(grasp, YAW_1, 0.0301, -YAW_1, dt=0.011) == TURN
-    assert _gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
+    assert gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
 
 
 def test_without_touch_the_squeeze_starts_at_once():
@@ -479,7 +472,7 @@ def test_without_touch_the_squeeze_starts_at_once():
     d.tick([0.4, 0.1, 0.2], 0.0, 0.05, 0.0)
     d.tick(np.array([0.5, 0.0, GRASP_Z + 0.03]), YAW_1, 0.05, -YAW_1)
     assert d.tick(np.array([0.5, 0.0, GRASP_Z]), YAW_1, 0.05, -YAW_1) == CLOSE
-    assert _gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
+    assert gripper_at(d.policy, d.s, d.t) == [0.0, 40.0]
 
 
 def test_the_shipped_tuning_touches_within_the_close_time():
