@@ -150,3 +150,71 @@ def test_the_margin_is_a_share():
     for bad in (0.0, 1.2):
         with pytest.raises(ValueError, match="joint_speed_margin"):
             dataclasses.replace(PickAndPlaceConfig(), joint_speed_margin=bad).validate()
+
+
+def _planner(**changes):
+    kwargs = dict(velocity_limits=ARM_VELOCITY_LIMITS, margin=0.9, max_translation=0.6,
+                  max_rotation=2.6, ramp_ticks=150, time_step=0.001)
+    kwargs.update(changes)
+    return JointSpeedPlanner(PLANT, FRAME_C, **kwargs)
+
+
+@pytest.mark.parametrize("changes", [
+    dict(margin=0.0), dict(margin=-0.1), dict(margin=1.0001),
+    dict(velocity_limits=np.ones(6)), dict(velocity_limits=np.r_[np.ones(6), 0.0]),
+    dict(velocity_limits=np.r_[np.ones(6), -1.0]), dict(samples=0), dict(ramp_ticks=-1),
+    dict(time_step=0.0), dict(time_step=-0.001)], ids=str)
+def test_each_bad_argument_is_refused(changes):
+    with pytest.raises(ValueError, match=r"margin in \(0, 1\], 7 positive velocity limits \(rad/s\), "
+                                         r"samples >= 1, ramp_ticks >= 0, time_step > 0"):
+        _planner(**changes)
+
+
+def test_the_bounds_themselves_are_accepted():
+    for changes in (dict(margin=1.0), dict(samples=1), dict(ramp_ticks=0), dict(margin=1e-3)):
+        _planner(**changes)
+
+
+def test_the_ports_carry_the_move_time_of_the_inputs():
+    """Inputs action (6) and panda_state (14: q then v), output move_time (1): in a
+    context, the output is move_time(action, q) of the fixed inputs (v unused), and
+    follows a new action."""
+    planner = _planner()
+    assert (planner.GetInputPort("action").size(), planner.GetInputPort("panda_state").size(),
+            planner.GetOutputPort("move_time").size()) == (6, 14, 1)
+    context = planner.CreateDefaultContext()
+    action = np.array([-0.1, 0.28, -0.05, 0, 0, 0.7])
+    planner.GetInputPort("action").FixValue(context, action)
+    planner.GetInputPort("panda_state").FixValue(context, np.r_[Q1, np.full(7, 9.0)])
+    out = planner.GetOutputPort("move_time").Eval(context)[0]
+    assert out == planner.move_time(action, Q1) > 0.1
+    planner.GetInputPort("action").FixValue(context, np.zeros(6))
+    assert planner.GetOutputPort("move_time").Eval(context)[0] == 0.0
+
+
+@pytest.mark.parametrize("limits", [ARM_VELOCITY_LIMITS, np.full(7, 0.3)], ids=["datasheet", "slow"])
+@pytest.mark.parametrize("ramp", [0, 150])
+def test_the_planned_ticks_are_the_least_on_several_moves(limits, ramp):
+    """For moves from two postures and an arm whose joints may turn only 0.3 rad/s
+    (below 1 rad/s: a bound on the search that scales with the limits, not against
+    them, must still hold), the planned ticks keep every joint's predicted peak
+    within its share, and one tick fewer does not."""
+    planner = _planner(velocity_limits=limits, ramp_ticks=ramp)
+    speed = 0.9 * np.asarray(limits)
+    for q, action in ((Q0, [0.1, -0.2, 0.15, 0, 0, 0.3]), (Q1, [-0.1, 0.28, -0.05, 0, 0, 0.7]),
+                      (Q1, [0.0, 0.0, 0.05, 0, 0, -1.2]), (Q0, [0.3, 0.1, -0.2, 0, 0, 0])):
+        ticks = round(planner.move_time(action, q) / 0.001)
+        s, _, rates = joint_rates_along(PLANT, FRAME_C, q, planner.displacement(action))
+        assert np.all(peak_joint_speeds(s, rates, ticks, ramp, 0.001) <= speed), (q, action)
+        assert np.any(peak_joint_speeds(s, rates, ticks - 1, ramp, 0.001) > speed), (q, action)
+
+
+def test_the_path_is_integrated_in_samples_midpoint_steps():
+    """The default is 16 steps (the docstring's); a coarser integration (2 steps) of
+    a turning move predicts other rates, so another time."""
+    action = [0.0, 0.0, 0.05, 0, 0, -1.2]
+    s, _, rates = joint_rates_along(PLANT, FRAME_C, Q1, _planner().displacement(action))
+    assert len(s) == 17
+    coarse, fine = _planner(samples=2), _planner(samples=16)
+    assert _planner().move_time(action, Q1) == fine.move_time(action, Q1)
+    assert coarse.move_time(action, Q1) != fine.move_time(action, Q1)
