@@ -617,6 +617,9 @@ def test_a_turning_step_stops_joint7_short_of_its_limit():
     # A joint 7 making less than the planned share is capped at that share:
     # q7 = -1.0 + 0.5 x 3.0 = 0.5, the cap (2.8473 - 0.5) / 0.82 = 2.8626 > 1.6309.
     np.testing.assert_allclose(d.policy.share_now(d.s, YAW_1 - 3.0, 0.5), 0.82, atol=1e-12)
+    # ... and one making more than all of the yaw (joint 1 turning against it) at 1:
+    # q7 = -1.0 + 1.2 x 3.0 = 2.6 gives a share of 1.0, not 1.2.
+    np.testing.assert_allclose(d.policy.share_now(d.s, YAW_1 - 3.0, 2.6), 1.0, atol=1e-12)
     np.testing.assert_allclose(d.policy.action(d.s, X_WC(grasp, YAW_1 - 3.0), NUT, 0.5)[5],
                                -(chunk - 3.0), atol=1e-9)
     # Without q7 (outside the diagram) the action is the chunk's.
