@@ -411,7 +411,7 @@ class ForceGuidedSearch(LeafSystem):
         """(a_l, next state) now, with the probe_shift input unless not
         ``shifted`` (read-only arrays of the cache without it)."""
         if not shifted or self._shift is None:
-            return self._proposal.Eval(context)
+            return self.proposal(context)
         return self.decide(self._x(context), self._obs.Eval(context), self._a_n.Eval(context),
                            int(round(self._region.Eval(context)[0])), self._shift.Eval(context))
 

@@ -640,7 +640,7 @@ class ScrewPolicy(LeafSystem):
         return bool(self._target is not None and int(s[_PHASE]) == TURN
                     and s[_TURNED] + chunk >= 2 * math.pi * self._target - 1e-9)
 
-    def _turn_step(self, s, t, X_WC, nut, width, q7, yaw, torque=0.0):
+    def _turn_step(self, s, t, X_WC, nut, width, q7, yaw, torque):
         if s[_PROGRESS_YAW] - yaw > self._stall_angle:             # still turning
             s[_PROGRESS_YAW], s[_PROGRESS_T] = yaw, t
         stalled = t - s[_PROGRESS_T] > self._stall_time
