@@ -196,3 +196,60 @@ def test_each_non_positive_setting_is_refused(name, value):
     message = "heights, tolerances, times and the force must be positive"
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
         PickPlacePolicy(reference_yaw=0.0, **{name: value})
+
+
+def test_the_targets_are_computed_when_the_estimates_change_not_every_tick():
+    """The targets are a function of the estimates alone (the module's cache entry):
+    a tick (the state, the time, a new X_WC) gives back the very arrays already
+    computed; new estimates, new targets."""
+    policy, ctx = _policy()
+    p_descend = policy.target_position_yaw(ctx, DESCEND)[0]
+    ctx.SetDiscreteState([LIFT, 3])
+    ctx.SetTime(0.5)
+    policy.GetInputPort("X_WC").FixValue(ctx, RigidTransform([0.2, 0.1, 0.3]))
+    policy.GetInputPort("gripper_state").FixValue(ctx, np.full(4, 0.01))
+    assert policy.target_position_yaw(ctx, DESCEND)[0] is p_descend
+    p_new = [0.45, 0.15, 0.03]
+    policy.SetEstimates(ctx, p_new, 1.0, P_T, -2.0)
+    again = policy.target_position_yaw(ctx, DESCEND)[0]
+    assert again is not p_descend
+    np.testing.assert_array_equal(again, p_new)
+    np.testing.assert_array_equal(p_descend, P_O)            # the old one untouched
+
+
+def test_the_cached_targets_are_read_only():
+    """A caller writing into a target's position would change every later tick's
+    target: each position is handed out read-only."""
+    policy, ctx = _policy()
+    for phase in range(len(PHASES)):
+        p, _ = policy.target_position_yaw(ctx, phase)
+        with pytest.raises(ValueError, match="read-only"):
+            p[0] = 0.0
+    np.testing.assert_array_equal(policy.target_position_yaw(ctx, DESCEND)[0], P_O)
+
+
+def test_the_hand_holds_still_in_the_four_timed_phases_only():
+    """The action is exactly zero in the closes and opens (CLOSE, REGRIP_OPEN,
+    REGRIP_CLOSE, RELEASE) and in no other phase: there it is the displacement to the
+    phase's target, the positions written out as in the first test, and the turn
+    about the vertical from the hand's yaw to the target's (R_down(a) R_down(b)^T is
+    a rotation of a - b about z_W, so roll and pitch are 0)."""
+    h, timed = 0.08, (CLOSE, REGRIP_OPEN, REGRIP_CLOSE, RELEASE)
+    target = {APPROACH: P_O + h * UP, DESCEND: P_O, REGRIP_TURN: P_O + 0.045 * UP,
+              REGRIP_LOWER: P_O, LIFT: [0.4, -0.2, 0.055 + h],
+              TRANSPORT: [0.4, -0.2, 0.055 + h], LOWER: P_T + 0.003 * UP,
+              RETREAT: P_T + h * UP, DONE: P_T + h * UP}
+    p_C = np.array([0.45, 0.05, 0.3])
+    for phase in range(len(PHASES)):
+        policy, ctx = _policy(phase=phase, ticks=5)
+        grasp, regrip, place = policy.yaws(ctx)
+        policy.GetInputPort("X_WC").FixValue(ctx, RigidTransform(R_down(grasp), p_C))
+        a = policy.GetOutputPort("action").Eval(ctx)
+        if phase in timed:
+            np.testing.assert_array_equal(a, np.zeros(6), err_msg=PHASES[phase])
+            continue
+        yaw = grasp if phase <= REGRIP_OPEN else regrip if phase <= REGRIP_CLOSE else place
+        np.testing.assert_allclose(a[:3], np.asarray(target[phase]) - p_C, atol=1e-15,
+                                   err_msg=PHASES[phase])
+        np.testing.assert_allclose(a[3:], [0.0, 0.0, wrap(yaw - grasp)], atol=1e-12,
+                                   err_msg=PHASES[phase])
