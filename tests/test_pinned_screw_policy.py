@@ -454,3 +454,33 @@ def test_the_phase_output_is_the_states_phase_and_done_only_in_done():
         c.SetDiscreteState(_state(PHASE=phase, T0=0.25, YAW=0.3))
         np.testing.assert_array_equal(port.Eval(c), [float(phase)])
         np.testing.assert_array_equal(policy.GetOutputPort("done").Eval(c), [float(phase == 8)])
+
+
+@pytest.mark.parametrize("value", [0.0, -0.5, math.inf, -math.inf, math.nan])
+def test_the_seat_torque_refusal_and_its_bounds(value):
+    # positive and finite (N m), or None (no seat detector), with the whole message
+    _refused(f"ScrewPolicy: seat_torque = {value}: must be positive and finite (N m) or None",
+             seat_torque=value)
+    for fine in (None, 5e-324, 1e300):
+        ScrewPolicy(seat_torque=fine)
+
+
+def test_the_seat_is_felt_only_above_the_seat_torque():
+    # "above seat_torque" (0.6 N m shipped): at 0.6 N m itself not yet, at the next
+    # float above it the seat; no detector: never
+    policy = ScrewPolicy(seat_torque=0.6)
+    assert not policy.seat_felt(0.6)
+    assert policy.seat_felt(math.nextafter(0.6, math.inf))
+    assert not policy.seat_felt(-5.0)
+    assert not ScrewPolicy(seat_torque=None).seat_felt(1e9)
+
+
+def test_joint_7s_share_is_measured_once_the_minimum_turn_is_turned():
+    # "once SHARE_MIN_TURN (0.2 rad) is turned": a TURN chunk started at yaw 0.5 rad, the
+    # hand at 0.3 rad has turned 0.5 - 0.3 = 0.2 rad exactly (in floats too): joint 7's
+    # rise 0.19 rad over it is a share of 0.95; 1e-12 rad short of it, the shipped 0.82
+    assert sp.SHARE_MIN_TURN == 0.2 and 0.5 - 0.3 == 0.2
+    policy = ScrewPolicy()
+    s = _state(PHASE=TURN, TURN_START=0.5, Q7_START=-1.0)
+    assert policy.share_now(s, 0.3, -1.0 + 0.19) == pytest.approx(0.95, abs=1e-12)
+    assert policy.share_now(s, 0.3 + 1e-12, -1.0 + 0.19) == 0.82
