@@ -1,4 +1,4 @@
-"""tests/mutmut_fixture_per_test.py, the plugin of mutmut's stats run: with it every
+"""tests/mutmut_stats_plugin.py, the plugin of mutmut's stats run: with it every
 test sets up its module- and session-scoped fixtures itself (each user's setup calls
 are then credited to it, docs/testing.md, "Tenth pass"); without it pytest sets such a
 fixture up once, in its first user. Run in a child pytest on a module written here."""
@@ -55,7 +55,7 @@ def test_without_the_plugin_a_module_fixture_is_set_up_once_in_its_first_user(tm
 
 
 def test_with_the_plugin_each_user_sets_the_fixture_up_and_tears_it_down(tmp_path):
-    assert _setups(tmp_path, "-p", "tests.mutmut_fixture_per_test") == [
+    assert _setups(tmp_path, "-p", "tests.mutmut_stats_plugin") == [
         "session", "module test_m.py", "torn down",
         "session", "module test_m.py", "torn down"]
 
@@ -63,4 +63,4 @@ def test_with_the_plugin_each_user_sets_the_fixture_up_and_tears_it_down(tmp_pat
 def test_the_stats_run_loads_the_plugin():
     import tomllib
     mutmut = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mutmut"]
-    assert mutmut["pytest_add_cli_args_stats_run"] == ["-p", "tests.mutmut_fixture_per_test"]
+    assert mutmut["pytest_add_cli_args_stats_run"] == ["-p", "tests.mutmut_stats_plugin"]
