@@ -14,7 +14,8 @@ from diagrams.scenario import FingerGrasp, Scenario, SubstepperConfig, check_mot
 from diagrams.task_diagram import (FinishTaskDiagram, GivenEstimate, SetEstimate, TaskDiagram,
                                    check_scenario, draw_estimate_error, require)
 from models.scenes.pick_place import PickPlaceScene, X_WParking
-from models.panda import ARM_VELOCITY_LIMITS
+from models.panda import (ARM_VELOCITY_LIMITS, CARTESIAN_ROTATION_ACCELERATION_LIMIT,
+                          CARTESIAN_TRANSLATION_ACCELERATION_LIMIT)
 from systems.pick_and_place.joint_speed_planner import JointSpeedPlanner
 from systems.pick_and_place.pick_place_observer import PickPlaceObserver
 from systems.control.pose_math import hand_yaw
@@ -24,10 +25,15 @@ from systems.pick_and_place.pick_place_policy import PHASES, PickPlacePolicy
 def _default_scenario():
     # Each move in one step (the approach, the transport: up to 0.6 m) with
     # cosine speed ramps of 150 ticks, the set-point at most 1.5 sub-set-points
-    # per mm (0.67 m/s, 7.0 m/s^2 at most) and 8.5 per degree (2.05 rad/s, 21.5
+    # per mm (0.67 m/s, 7.0 m/s^2 over a full ramp) and 8.5 per degree (2.05 rad/s, 21.5
     # rad/s^2), within the Panda's datasheet (diagrams.scenario.
     # check_motion_limits); a move goes slower where the arm's predicted joint
-    # speeds need it (PickAndPlaceConfig.joint_speed_margin): at a fixed 0.67
+    # speeds need it (PickAndPlaceConfig.joint_speed_margin), and a move shorter
+    # than its ramps (which then ramp over its own length, faster) where its
+    # set-point would accelerate past the datasheet's 13 m/s^2 or 25 rad/s^2
+    # (JointSpeedPlanner's max_acceleration: a 45 mm move made 15.7 m/s^2, the
+    # controller's torque then ran at the 1000 N m/s rate limit, docs/hardware.md,
+    # "The rate limit"): at a fixed 0.67
     # m/s joint 7 reached 1.11 of its speed limit (seed 0), and while the timed
     # phases still moved the hand the arm went unstable in the regrip (seeds 4
     # and 5). The first version's 30 mm steps at 4 per mm without ramps (0.25
@@ -153,7 +159,9 @@ def MakePickAndPlace(config: PickAndPlaceConfig, meshcat=None) -> PickAndPlaceDi
         cplant, cplant.GetFrameByName(TOOL_FRAME), velocity_limits=ARM_VELOCITY_LIMITS,
         margin=config.joint_speed_margin, max_translation=s.max_translation,
         max_rotation=s.max_rotation, ramp_ticks=s.ramp_ticks,
-        time_step=config.scenario.plant_config.time_step, R_WA=scene.R_WAction))
+        time_step=config.scenario.plant_config.time_step, R_WA=scene.R_WAction,
+        max_acceleration=CARTESIAN_TRANSLATION_ACCELERATION_LIMIT,
+        max_angular_acceleration=CARTESIAN_ROTATION_ACCELERATION_LIMIT))
     builder.Connect(policy.GetOutputPort("action"), planner.GetInputPort("action"))
     builder.Connect(station.GetOutputPort("panda_state"), planner.GetInputPort("panda_state"))
     builder.Connect(planner.GetOutputPort("move_time"), substepper.GetInputPort("move_time"))

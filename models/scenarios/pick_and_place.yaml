@@ -15,9 +15,12 @@ scenario:
     # set-point at most 0.67 m/s (1.5 sub-set-points per mm at 1 ms; the
     # Panda's Cartesian limit is 1.7 m/s, models/panda.py, checked at load) and
     # 2.05 rad/s (8.5 per degree; 2.5 rad/s), with cosine speed ramps of 150
-    # ticks (7.0 m/s^2 and 21.5 rad/s^2 at most; the limits are 13 and 25).
+    # ticks (7.0 m/s^2 and 21.5 rad/s^2 over a full ramp; the limits are 13 and 25).
     # A move goes slower where the arm's predicted joint speeds need it
-    # (joint_speed_margin below): at a fixed 0.67 m/s the transport of seed 0
+    # (joint_speed_margin below), and a move shorter than its ramps where its
+    # set-point would accelerate past the datasheet's 13 m/s^2 or 25 rad/s^2
+    # (systems/pick_and_place/joint_speed_planner.py; docs/hardware.md, "The
+    # rate limit"): at a fixed 0.67 m/s the transport of seed 0
     # drove joint 7 to 1.11 of its speed limit. While the timed phases still
     # moved the hand (before the policy held it still there), this speed set
     # the arm bouncing from the regrip's close until it went unstable (seeds 4

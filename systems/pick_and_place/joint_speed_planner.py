@@ -1,5 +1,8 @@
 """How long a straight move of the hand must take for the arm's joints to stay
-within their datasheet speeds: the timing of pick-and-place's moves."""
+within their datasheet speeds, and its set-point within the datasheet's
+Cartesian accelerations: the timing of pick-and-place's moves."""
+
+import math
 
 import numpy as np
 from pydrake.math import RollPitchYaw, RotationMatrix
@@ -62,6 +65,29 @@ def peak_joint_speeds(s, rates, cruise_ticks: int, ramp_ticks: int, time_step: f
                      for j in range(rates.shape[1])])
 
 
+def least_ramped_ticks(length: float, max_acceleration: float, ramp_ticks: int,
+                       time_step: float) -> int:
+    """The least cruise ticks C (at least 1) of a move of ``length`` (m, or rad)
+    whose set-point follows the sub-stepper's ramped profile
+    (systems.control.trajectory_substepper.ramp_fraction: cosine ramps of
+    r = min(``ramp_ticks``, C) ticks around a cruise of length / C per tick)
+    for which its peak acceleration, pi / 2 x (length / (C dt)) / (r dt),
+    stays within ``max_acceleration`` (m/s^2, or rad/s^2). A move at least
+    as long as its ramp peaks at pi length / (2 C R dt^2); a shorter one
+    ramps over its own length and peaks at pi length / (2 C^2 dt^2), which
+    grows as the move shrinks (a 45 mm move at 0.67 m/s with 150-tick ramps:
+    15.7 m/s^2 where the full ramp makes 7.0). 0 with nothing to move or
+    without a ramp (a linear profile's speed jumps at its ends: no
+    acceleration bound applies)."""
+    if length <= 0 or ramp_ticks <= 0:
+        return 0
+    x = 0.5 * math.pi * length / (max_acceleration * time_step ** 2)   # C * r needed
+    short = math.ceil(math.sqrt(x) - 1e-9)          # r = C: C^2 >= x
+    if short <= ramp_ticks:
+        return max(1, short)
+    return math.ceil(x / ramp_ticks - 1e-9)         # r = R: C R >= x
+
+
 class JointSpeedPlanner(LeafSystem):
     """Inputs: ``action`` (6: the sub-stepper's action, dx, dy, dz m and roll,
     pitch, yaw rad in the action frame A, R_WA given) and ``panda_state``
@@ -78,7 +104,18 @@ class JointSpeedPlanner(LeafSystem):
     peak falls as the move lengthens). The sub-stepper's move_time input reads
     it when a plan starts, so a move is as fast as the set-point's rates allow
     where the arm's kinematics allow it and slower only where a joint would run
-    ahead (joint 7 when the hand passes near the base's axis). Measured
+    ahead (joint 7 when the hand passes near the base's axis). And at least
+    long enough that the set-point's peak acceleration stays within
+    ``max_acceleration`` (m/s^2) and ``max_angular_acceleration`` (rad/s^2;
+    the Panda's Cartesian datasheet limits, models.panda), ``least_ramped_ticks``:
+    diagrams.scenario.check_motion_limits checks a full ramp's, but a move
+    shorter than its ramp ramps over its own length, faster. Such moves (the
+    regrip's 45 mm descent, the few-millimetre corrections after a move) had
+    asked the impedance controller for torques changing faster than the
+    Panda's 1000 N m/s, so its command ran at that rate limit for tens of
+    ticks, where the hardware path's one-tick LCM delay parted the two
+    paths by millimetres (docs/hardware.md, "The rate limit"). Default: no
+    acceleration bound. Measured
     against the plant's joint speeds over seeded episodes (docs/throughput.md,
     "Planned joint speeds"): the largest share of each free move (the
     approach, the regrip turn, the transport) within 0.05 of the prediction,
@@ -91,13 +128,18 @@ class JointSpeedPlanner(LeafSystem):
 
     def __init__(self, plant, frame_C, *, velocity_limits, margin: float,
                  max_translation: float, max_rotation: float, ramp_ticks: int,
-                 time_step: float, R_WA=RotationMatrix(), samples: int = 16):
+                 time_step: float, R_WA=RotationMatrix(), samples: int = 16,
+                 max_acceleration: float = math.inf, max_angular_acceleration: float = math.inf):
         super().__init__()
         limits = np.asarray(velocity_limits, float)
         if not 0 < margin <= 1 or limits.shape != (7,) or np.any(limits <= 0) or samples < 1 \
                 or ramp_ticks < 0 or time_step <= 0:
             raise ValueError("margin in (0, 1], 7 positive velocity limits (rad/s), "
                              "samples >= 1, ramp_ticks >= 0, time_step > 0")
+        if not (max_acceleration > 0 and max_angular_acceleration > 0):
+            raise ValueError("max_acceleration (m/s^2) and max_angular_acceleration (rad/s^2) "
+                             "must be positive")
+        self._accel = (float(max_angular_acceleration), float(max_acceleration))
         self._plant, self._frame_C = plant, frame_C
         self._speed = margin * limits
         self._max_t, self._max_r = float(max_translation), float(max_rotation)
@@ -119,12 +161,26 @@ class JointSpeedPlanner(LeafSystem):
         R_WA = self._R_WA.matrix()
         return np.concatenate([rotation_vector(R_WA @ R_A @ R_WA.T), R_WA @ a[:3]])
 
+    def acceleration_ticks(self, V) -> int:
+        """The least cruise ticks of the move V (rotation vector rad,
+        translation m) for which its set-point's peak angular and linear
+        accelerations stay within their bounds (``least_ramped_ticks``)."""
+        return max(least_ramped_ticks(float(np.linalg.norm(V[3 * i:3 * i + 3])), a, self._ramp,
+                                      self._dt) if math.isfinite(a) else 0
+                   for i, a in enumerate(self._accel))
+
     def move_time(self, action, q) -> float:
         """The least cruise time (s, whole ticks) of the move ``action`` asks
-        for from q (rad)."""
+        for from q (rad): its joints' speeds and its set-point's accelerations
+        within their bounds."""
         V = self.displacement(action)
         if not np.any(V):
             return 0.0
+        return max(self.joint_speed_ticks(V, q), self.acceleration_ticks(V)) * self._dt
+
+    def joint_speed_ticks(self, V, q) -> int:
+        """The least cruise ticks of the move V from q (rad) that keep every
+        joint's predicted speed within its share of the limit."""
         s, _, rates = joint_rates_along(self._plant, self._frame_C, q, V, self._samples)
 
         def fast(ticks):
@@ -136,7 +192,7 @@ class JointSpeedPlanner(LeafSystem):
         while hi - lo > 1:
             mid = (lo + hi) // 2
             lo, hi = (mid, hi) if fast(mid) else (lo, mid)
-        return hi * self._dt
+        return hi
 
     def _CalcMoveTime(self, context, output):
         output.SetFromVector([self.move_time(self._action.Eval(context),
