@@ -218,3 +218,104 @@ def test_the_path_is_integrated_in_samples_midpoint_steps():
     coarse, fine = _planner(samples=2), _planner(samples=16)
     assert _planner().move_time(action, Q1) == fine.move_time(action, Q1)
     assert coarse.move_time(action, Q1) != fine.move_time(action, Q1)
+
+
+# -- the set-point's acceleration (issue 23: docs/hardware.md, "The rate limit") --
+
+def test_the_least_ramped_ticks_at_the_acceleration_bound_by_hand():
+    """A cosine-ramped move of length L in C cruise ticks peaks at
+    pi / 2 x (L / (C dt)) / (r dt), r = min(R, C). The regrip's 45 mm descent
+    with 150-tick ramps at 13 m/s^2 (the Panda's datasheet): shorter than its
+    ramp, it peaks at pi L / (2 C^2 dt^2): 12.91 m/s^2 in 74 ticks, 13.26 in
+    73, so 74. A 0.3 m move peaks at pi L / (2 C R dt^2) once C >= R: 12.98
+    in 242 ticks, 13.04 in 241. A 0.3 rad turn at 25 rad/s^2: 24.9 rad/s^2 in
+    138 ticks, 25.3 in 137. Nothing to move, or no ramp: no bound (0)."""
+    from systems.pick_and_place.joint_speed_planner import least_ramped_ticks
+    dt = 0.001
+
+    def peak(L, C, R=150):
+        return 0.5 * math.pi * (L / (C * dt)) / (min(R, C) * dt)
+    assert peak(0.045, 74) <= 13.0 < peak(0.045, 73)
+    assert least_ramped_ticks(0.045, 13.0, 150, dt) == 74
+    assert peak(0.3, 242) <= 13.0 < peak(0.3, 241)
+    assert least_ramped_ticks(0.3, 13.0, 150, dt) == 242
+    assert peak(0.3, 138) <= 25.0 < peak(0.3, 137)
+    assert least_ramped_ticks(0.3, 25.0, 150, dt) == 138
+    # A hair of a move still takes one tick; nothing or no ramp takes none.
+    assert least_ramped_ticks(1e-9, 13.0, 150, dt) == 1
+    assert least_ramped_ticks(0.0, 13.0, 150, dt) == 0
+    assert least_ramped_ticks(0.045, 13.0, 0, dt) == 0
+
+
+def _setpoint_peak_acceleration(planner, action, q):
+    """The sub-stepper's set-point for ``action`` from C at q, cruising at
+    least the planner's move_time (its rates 1.5 per mm, 8.5 per degree, 150-tick
+    ramps as the shipped scenario): its largest second difference of p_WC
+    over the plan (m/s^2), and the plan's cruise sub-set-points."""
+    X_WC = _pose(q, FRAME_C)
+    sub = TrajectorySubstepper(substeps_per_mm=1.5, substeps_per_degree=8.5, ramp_ticks=150,
+                               max_translation=0.6, max_rotation=2.6, X_WC_initial=X_WC)
+    context = sub.CreateDefaultContext()
+    sub.GetInputPort("action").FixValue(context, action)
+    sub.GetInputPort("X_WC").FixValue(context, X_WC)
+    sub.GetInputPort("move_time").FixValue(context, [planner.move_time(action, q)])
+    sub.Hold(context, X_WC)
+    simulator = Simulator(sub, context)
+    simulator.AdvanceTo(0.0005)                      # the first tick starts the plan
+    n = sub.plan(context).n
+    p = []
+    for k in range(2 * n + 2):
+        p.append(np.array(sub.GetOutputPort("X_WC_desired").Eval(context).translation()))
+        simulator.AdvanceTo(0.0005 + 0.001 * (k + 1))
+    p = np.array(p)
+    return np.max(np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=1)) / 0.001 ** 2, n
+
+
+def test_a_short_move_keeps_the_set_point_within_the_datasheet_acceleration():
+    """The regrip's descent (45 mm straight down from home) at the shipped
+    rates: 68 sub-set-points by the rate alone (45 x 1.5, rounded up), a
+    ramp over its own length, whose set-point (the real sub-stepper's,
+    differenced twice) peaks at pi 0.045 / (2 0.068^2) = 15.3 m/s^2, above
+    the Panda's 13; with the planner's acceleration bound 74 ticks, within
+    it. The joint speeds alone ask for fewer ticks than either."""
+    action = np.array([0.0, 0.0, -0.045, 0.0, 0.0, 0.0])
+    free = _planner()                                  # no acceleration bound
+    bounded = _planner(max_acceleration=13.0, max_angular_acceleration=25.0)
+    a_free, n_free = _setpoint_peak_acceleration(free, action, Q0)
+    a_bounded, n_bounded = _setpoint_peak_acceleration(bounded, action, Q0)
+    assert n_free == 68 and 14.5 < a_free < 15.4
+    assert n_bounded == 74 and a_bounded <= 13.0
+    assert free.move_time(action, Q0) < 0.068
+    assert bounded.move_time(action, Q0) == pytest.approx(0.074, abs=1e-12)
+
+
+def test_a_turn_is_bounded_by_the_angular_acceleration():
+    """A 0.3 rad turn about the vertical in place: at 25 rad/s^2 (the
+    datasheet) it cruises at least 138 ticks (by hand, above); the linear
+    bound does not add to it, and a bound on one axis leaves a move along
+    the other alone."""
+    action = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.3])
+    assert _planner(max_angular_acceleration=25.0).move_time(action, Q0) >= 0.138 - 1e-12
+    only_linear = _planner(max_acceleration=13.0)
+    assert only_linear.move_time(action, Q0) == _planner().move_time(action, Q0)
+
+
+@pytest.mark.parametrize("changes", [dict(max_acceleration=0.0), dict(max_acceleration=-1.0),
+                                     dict(max_angular_acceleration=0.0)], ids=str)
+def test_a_bound_that_is_not_positive_is_refused(changes):
+    with pytest.raises(ValueError, match=r"max_acceleration \(m/s\^2\) and "
+                                         r"max_angular_acceleration \(rad/s\^2\) must be positive"):
+        _planner(**changes)
+
+
+def test_the_task_bounds_its_moves_by_the_datasheet_accelerations():
+    """The pick-and-place diagram's planner takes models.panda's Cartesian
+    acceleration limits (13 m/s^2, 25 rad/s^2): the 45 mm descent gets 74 ticks."""
+    from diagrams.pick_and_place import MakePickAndPlace
+    from models.panda import (CARTESIAN_ROTATION_ACCELERATION_LIMIT,
+                              CARTESIAN_TRANSLATION_ACCELERATION_LIMIT)
+    assert (CARTESIAN_TRANSLATION_ACCELERATION_LIMIT, CARTESIAN_ROTATION_ACCELERATION_LIMIT) == \
+        (13.0, 25.0)
+    task = MakePickAndPlace(PickAndPlaceConfig())
+    planner = task.diagram.GetSubsystemByName("joint_speed_planner")
+    assert planner.move_time([0.0, 0.0, -0.045, 0.0, 0.0, 0.0], Q0) == pytest.approx(0.074, abs=1e-12)
