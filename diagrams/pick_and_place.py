@@ -31,7 +31,7 @@ def _default_scenario():
     # speeds need it (PickAndPlaceConfig.joint_speed_margin), and a move shorter
     # than its ramps (which then ramp over its own length, faster) where its
     # set-point would accelerate past the datasheet's 13 m/s^2 or 25 rad/s^2
-    # (JointSpeedPlanner's max_acceleration: a 45 mm move made 15.7 m/s^2, the
+    # (JointSpeedPlanner's max_acceleration: a 45 mm move made 15.3 m/s^2, the
     # controller's torque then ran at the 1000 N m/s rate limit, docs/hardware.md,
     # "The rate limit"): at a fixed 0.67
     # m/s joint 7 reached 1.11 of its speed limit (seed 0), and while the timed

@@ -75,8 +75,8 @@ def least_ramped_ticks(length: float, max_acceleration: float, ramp_ticks: int,
     stays within ``max_acceleration`` (m/s^2, or rad/s^2). A move at least
     as long as its ramp peaks at pi length / (2 C R dt^2); a shorter one
     ramps over its own length and peaks at pi length / (2 C^2 dt^2), which
-    grows as the move shrinks (a 45 mm move at 0.67 m/s with 150-tick ramps:
-    15.7 m/s^2 where the full ramp makes 7.0). 0 with nothing to move or
+    grows as the move shrinks (a 45 mm move at 0.67 m/s with 150-tick ramps,
+    68 ticks: 15.3 m/s^2, where the full ramp makes 7.0). 0 with nothing to move or
     without a ramp (a linear profile's speed jumps at its ends: no
     acceleration bound applies)."""
     if length <= 0 or ramp_ticks <= 0:
