@@ -49,7 +49,8 @@ def AddCompliantStack(builder, scenario: Scenario) -> CompliantStack:
         ticks_per_substep=s.ticks_per_substep, settle_ticks=s.settle_ticks,
         continue_threshold=s.continue_threshold, time_step=scenario.plant_config.time_step,
         max_translation=s.max_translation, max_rotation=s.max_rotation,
-        substeps_per_degree=s.substeps_per_degree, ramp_ticks=s.ramp_ticks))
+        substeps_per_degree=s.substeps_per_degree, ramp_ticks=s.ramp_ticks,
+        end_holds_on_move=s.end_holds_on_move))
     builder.Connect(station_system.GetOutputPort("panda_state"),
                     controller.GetInputPort("panda_state"))
     builder.Connect(controller.GetOutputPort("tau"),

@@ -1,7 +1,11 @@
 """Seeded episodes of any registered task: one runner for every task.
 
 A learning step is one sub-stepper plan: the policies (and a residual, if the
-task's diagram takes one on its ``a_l`` input) act once per step. What a step
+task's diagram takes one on its ``a_l`` input) act once per step. A step ends
+when the plan it started ends: completed, or, where the sub-stepper ends holds
+on a move (``end_holds_on_move``, pick-and-place), a hold cut short on the
+tick a move is asked for; that move's plan, already started on that tick, is
+the next step. What a step
 reports besides success is what the task declares (``TaskSpec.info``); the
 runner never looks for a port by name."""
 
@@ -35,6 +39,11 @@ class TaskEpisode:
         self.context = self.simulator.get_mutable_context()
         self._default = self.diagram.CreateDefaultContext()
         self._substepper = self.task.stack.substepper
+        self._cut_holds = self._substepper.end_holds_on_move
+        if self._cut_holds and self.takes_residual:
+            raise ValueError(f"the {task} diagram takes a residual a_l, which acts at a plan's "
+                             "start, and its sub-stepper ends holds on a move (a plan started "
+                             "between steps): turn end_holds_on_move off")
         self._dt = self.config.scenario.plant_config.time_step
         self._outputs = {self.diagram.get_output_port(i).get_name()
                          for i in range(self.diagram.num_output_ports())}
@@ -98,9 +107,10 @@ class TaskEpisode:
         return out
 
     def step(self, a_l=None):
-        """Run one learning step (one sub-stepper plan) with residual ``a_l``
-        (6, in [-1, 1]) where the diagram takes one; returns (observation,
-        reward, terminated, truncated, info) as gymnasium does."""
+        """Run one learning step (one sub-stepper plan, until it completes or,
+        a hold, is cut short by a move: the module's docstring) with residual
+        ``a_l`` (6, in [-1, 1]) where the diagram takes one; returns
+        (observation, reward, terminated, truncated, info) as gymnasium does."""
         if self.takes_residual:
             if a_l is None:
                 raise ValueError("this task's diagram needs a residual a_l")
@@ -110,19 +120,28 @@ class TaskEpisode:
             raise ValueError("this episode's diagram computes its actions itself")
         proposed = self._proposed(a_l)
         sub_ctx = self._substepper.GetMyContextFromRoot(self.context)
-        count = self._substepper.plan(sub_ctx).count
-        for _ in range(3):                                # the plan starts
-            self.simulator.AdvanceTo(self.context.get_time() + self._dt)
-            plan = self._substepper.plan(sub_ctx)
-            if plan.count == count + 1:
-                break
-        else:
-            raise RuntimeError("the sub-stepper did not start a plan")
+        plan = self._substepper.plan(sub_ctx)
+        if plan.done or not self._cut_holds:
+            count = plan.count
+            for _ in range(3):                            # the plan starts
+                self.simulator.AdvanceTo(self.context.get_time() + self._dt)
+                plan = self._substepper.plan(sub_ctx)
+                if plan.count == count + 1:
+                    break
+            else:
+                raise RuntimeError("the sub-stepper did not start a plan")
+        # else: the move that cut the last step's hold short, started on its
+        # last tick, is this step
         if self.takes_residual:
             self.diagram.GetInputPort("a_l").FixValue(self.context, np.zeros(6))
-        t = self.context.get_time()
-        self.simulator.AdvanceTo(t + (plan.total_ticks - plan.tick - 0.5) * self._dt)
-        while not self._substepper.plan(sub_ctx).done:
+        mine = plan.count
+        if not (self._cut_holds and plan.hold):       # a hold may end any tick: no leap
+            t = self.context.get_time()
+            self.simulator.AdvanceTo(t + (plan.total_ticks - plan.tick - 0.5) * self._dt)
+        while True:
+            plan = self._substepper.plan(sub_ctx)
+            if plan.done or (self._cut_holds and plan.count != mine):   # or cut short
+                break
             self.simulator.AdvanceTo(self.context.get_time() + self._dt)
         self.steps += 1
         success = bool(self.port("success")[0])

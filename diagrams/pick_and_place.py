@@ -39,11 +39,16 @@ def _default_scenario():
     # and 5). The first version's 30 mm steps at 4 per mm without ramps (0.25
     # m/s, 250 deg/s: joint 7 at 3.11 rad/s) and larger steps without ramps
     # (40 mm at 3 per mm) had driven the arm unstable (seeds 4 and 5).
+    # The timed phases hold the hand still (zero actions), and each hold ends
+    # on the tick the next phase asks for its move (end_holds_on_move): a
+    # phase's end is not rounded up to the holds' 33-tick grid, so a one-tick
+    # difference before it stays one tick (docs/hardware.md, "The rate limit").
     return Scenario(scene=PickPlaceScene(), grasp=FingerGrasp(),
                     substepper=SubstepperConfig(substeps_per_mm=1.5, substeps_per_degree=8.5,
                                                 ramp_ticks=150, max_translation=0.6,
                                                 max_rotation=math.radians(150),
-                                                continue_threshold=0.01))
+                                                continue_threshold=0.01,
+                                                end_holds_on_move=True))
 
 
 @dataclass

@@ -87,7 +87,10 @@ class SubstepperConfig:
     points per mm, ticks each, settle ticks, continue threshold (m); sub-set-
     points per degree of rotation (0: substeps_per_mm, a degree counts as a
     mm) and the ticks of the cosine speed ramps at each end of a step (0: the
-    thesis's sub-set-points, held ``ticks_per_substep`` each)."""
+    thesis's sub-set-points, held ``ticks_per_substep`` each); whether a hold
+    (a step of zero action) ends as soon as the action asks for a move
+    (systems.control.trajectory_substepper.TrajectorySubstepper's
+    ``end_holds_on_move``; off: it runs its full length)."""
     substeps_per_mm: float = 10.0
     ticks_per_substep: int = 1
     settle_ticks: int = 30
@@ -96,6 +99,7 @@ class SubstepperConfig:
     max_rotation: float = 0.06283185307179587      # pi / 50
     substeps_per_degree: float = 0.0
     ramp_ticks: int = 0
+    end_holds_on_move: bool = False
 
     def set_point_speeds(self, time_step: float):
         """The set-point's cruise speeds: translation (m/s) and rotation (rad/s)."""
@@ -233,6 +237,8 @@ class Scenario:
                              "settle_ticks >= 0")
         if not (s.max_translation > 0 and 0 < s.max_rotation < 3.14):
             raise ValueError("Scenario.substepper: max_translation > 0 m, max_rotation in (0, pi) rad")
+        if not isinstance(s.end_holds_on_move, bool):
+            raise ValueError("Scenario.substepper.end_holds_on_move must be true or false")
         self.hardware.validate()
         if self.hardware.station != "simulation" and \
                 abs(self.hardware.control_period - p.time_step) > 1e-12:

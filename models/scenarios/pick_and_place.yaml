@@ -33,6 +33,10 @@ scenario:
     max_translation: 0.6
     max_rotation: 2.6179938779914944
     continue_threshold: 0.01
+    # A hold (the timed phases' zero actions) ends on the tick the next phase
+    # asks for its move, not at the hold's 33-tick end (docs/hardware.md,
+    # "The rate limit").
+    end_holds_on_move: true
 horizon: 200
 pose_error: 0.0
 yaw_error: 0.0

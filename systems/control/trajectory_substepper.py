@@ -38,6 +38,7 @@ class Plan:
     tick: int          # ticks elapsed since the plan started
     count: int         # learning steps started so far
     ramp_ticks: int = 0
+    hold: bool = False  # started from a zero action (the hand holds still)
 
     @property
     def moving_ticks(self) -> int:
@@ -86,8 +87,8 @@ def ramp_fraction(tick: float, cruise_ticks: int, ramp_ticks: int) -> float:
 
 # The plan lives in a discrete state vector (cheap to copy, unlike an abstract
 # Python object): p_start 3, quaternion_start 4 (w x y z), p_goal 3,
-# quaternion_goal 4, n, tick, count.
-_STATE_SIZE = 17
+# quaternion_goal 4, n, tick, count, hold (1: the plan's action was zero).
+_STATE_SIZE = 18
 
 
 def _pose_to_vector(X: RigidTransform) -> np.ndarray:
@@ -125,8 +126,9 @@ def _slerp_scalars(q0: list, q1: list, s: float) -> list:
     return [c / norm for c in q]
 
 
-def _plan_vector(X_start, X_goal, n, tick, count) -> np.ndarray:
-    return np.concatenate([_pose_to_vector(X_start), _pose_to_vector(X_goal), [n, tick, count]])
+def _plan_vector(X_start, X_goal, n, tick, count, hold=False) -> np.ndarray:
+    return np.concatenate([_pose_to_vector(X_start), _pose_to_vector(X_goal),
+                           [n, tick, count, float(hold)]])
 
 
 class TrajectorySubstepper(LeafSystem):
@@ -154,7 +156,19 @@ class TrajectorySubstepper(LeafSystem):
     cruises at least that long (its ``n`` at least move_time / (ticks_per_substep
     x time_step)): a task that predicts how fast a move may go (the arm's joint
     speeds along it) slows that move alone; unconnected, the rates above alone
-    set ``n``."""
+    set ``n``.
+
+    ``end_holds_on_move`` (default False): a hold, a plan started from a zero
+    action (all six components 0: the hand holds still, e.g. while the
+    fingers close), then ends on the first tick whose action is not zero, and
+    that tick starts the move's plan (``step_count`` + 1, the hold's
+    ``step_done`` never 1). Off, a hold runs its full length (the one
+    sub-set-point, its ramp and the settle ticks) like any plan, so a move
+    asked for during it waits for its end: a timed phase's end is then rounded
+    up to the holds' grid, and a one-tick earlier or later end of the phase
+    before it can become a whole hold's difference (docs/hardware.md, "The
+    rate limit"). Pick-and-place turns it on (SubstepperConfig.
+    end_holds_on_move)."""
 
     def __init__(self, *, R_WA=RotationMatrix(), substeps_per_mm: float = 10.0,
                  ticks_per_substep: int = 1, settle_ticks: int = 30,
@@ -162,8 +176,9 @@ class TrajectorySubstepper(LeafSystem):
                  X_WC_initial=RigidTransform(),
                  max_translation: float, max_rotation: float,
                  continue_threshold: float = 0.0, substeps_per_degree: float = 0.0,
-                 ramp_ticks: int = 0):
+                 ramp_ticks: int = 0, end_holds_on_move: bool = False):
         super().__init__()
+        self.end_holds_on_move = bool(end_holds_on_move)
         if substeps_per_degree < 0 or ramp_ticks < 0:
             raise ValueError("substeps_per_degree >= 0 (0: substeps_per_mm), ramp_ticks >= 0")
         self._per_deg = float(substeps_per_degree or substeps_per_mm)
@@ -220,7 +235,7 @@ class TrajectorySubstepper(LeafSystem):
     def plan(self, context) -> Plan:
         x = context.get_discrete_state(self._plan).get_value()
         return Plan(_vector_to_pose(x[:7]), _vector_to_pose(x[7:14]), int(x[14]), self._tps,
-                    self._settle, int(x[15]), int(x[16]), self._ramp)
+                    self._settle, int(x[15]), int(x[16]), self._ramp, bool(x[17]))
 
     def num_substeps(self, action) -> int:
         a = clip_action(action, self._max_t, self._max_r)
@@ -244,8 +259,14 @@ class TrajectorySubstepper(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._plan).get_value()
         n, tick, count = int(x[14]), int(x[15]), int(x[16])
-        if tick >= moving_ticks(n * self._tps, self._ramp) + self._settle:   # done: the next
+        done = tick >= moving_ticks(n * self._tps, self._ramp) + self._settle
+        action = None
+        if not done and self.end_holds_on_move and x[17]:   # a hold: cut short by a move?
             action = self._action.Eval(context)
+            done = bool(np.any(action != 0.0))
+        if done:                                           # the next plan starts
+            if action is None:
+                action = self._action.Eval(context)
             X = RigidTransform(self._X_WC.Eval(context))   # copy: Eval aliases the cache
             # Continue from the last goal while tracking it closely (no lag is
             # lost); restart from the measured pose once blocked (no windup).
@@ -255,7 +276,8 @@ class TrajectorySubstepper(LeafSystem):
             if self._move_time.HasValue(context):      # read at a plan's start only
                 n = max(n, int(math.ceil(self._move_time.Eval(context)[0] / self._substep_time
                                          - 1e-9)))
-            new = _plan_vector(X, self.goal(X, action), n, 0, count + 1)
+            new = _plan_vector(X, self.goal(X, action), n, 0, count + 1,
+                               hold=not np.any(np.asarray(action) != 0.0))
         else:
             new = x.copy()
             new[15] = tick + 1
