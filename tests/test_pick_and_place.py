@@ -179,12 +179,26 @@ def episode():
 
 
 def test_a_seeded_episode_succeeds_and_repeats_exactly(episode):
-    a = run_episode(episode, None, 8)
+    ends = []
+
+    def on_step(ep, obs, a_l, info):       # the sub-stepper's plan as each step ends
+        p = ep._substepper.plan(ep._substepper.GetMyContextFromRoot(ep.context))
+        ends.append((ep.steps, p.count, p.done, p.tick, p.hold))
+    a = run_episode(episode, None, 8, on_step=on_step)
     b = run_episode(episode, None, 8)
     assert a["success"] and a["drop_steps"] == 0 and a["final_distance_m"] < 0.01
     for r in (a, b):
         r.pop("wall_s")
     assert a == b
+    # One learning step, one plan (the sub-stepper ends holds on a move here):
+    # a step ends with its plan completed, or with a hold cut short by the
+    # move that started on that very tick (the next step's plan, at tick 0).
+    assert episode._substepper.end_holds_on_move
+    cut = [e for e in ends if not e[2]]
+    assert all(count == steps for steps, count, done, _, _ in ends if done)
+    assert all(count == steps + 1 and tick == 0 and not hold
+               for steps, count, _, tick, hold in cut)
+    assert cut, "the timed phases' holds end on their moves"
 
 
 @pytest.mark.parametrize("seed", [4, 5, 6])

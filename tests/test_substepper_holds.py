@@ -86,3 +86,26 @@ def test_the_plan_says_whether_it_is_a_hold():
         Simulator(sys, ctx).AdvanceTo(0.5e-3)
         assert sys.plan(ctx).count == 1                        # the plan started
         assert sys.plan(ctx).hold is hold
+
+
+def test_pick_and_place_alone_ends_holds_on_a_move():
+    from diagrams.pick_and_place import PickAndPlaceConfig
+    from diagrams.tasks import load_task_config
+    assert PickAndPlaceConfig().scenario.substepper.end_holds_on_move is True
+    assert load_task_config("pick_and_place").scenario.substepper.end_holds_on_move is True
+    for task in ("peg_in_hole", "screw"):
+        assert load_task_config(task).scenario.substepper.end_holds_on_move is False
+
+
+def test_an_episode_with_a_residual_refuses_cut_holds():
+    # A residual given on the a_l input (the bare peg-in-hole diagram) acts at
+    # a plan's start; a move started by a cut hold starts between two steps,
+    # where none is given.
+    import dataclasses
+    from diagrams.episode import TaskEpisode
+    from diagrams.tasks import load_task_config
+    config = load_task_config("peg_in_hole")
+    s = dataclasses.replace(config.scenario.substepper, end_holds_on_move=True)
+    config = dataclasses.replace(config, scenario=dataclasses.replace(config.scenario, substepper=s))
+    with pytest.raises(ValueError, match="end_holds_on_move"):
+        TaskEpisode("peg_in_hole", config)
