@@ -38,7 +38,9 @@ class PickPlacePolicy(LeafSystem):
     sub-stepper to clip; zero in the timed phases, the closes and opens,
     where the hand holds still: steps of a fixed length there, so that the
     move after a timed phase starts at the same step boundary whether C sat
-    a millimetre higher or lower, as on the hardware path, docs/hardware.md),
+    a millimetre higher or lower, as on the hardware path, docs/hardware.md;
+    the task's sub-stepper ends such a hold on the tick the next phase asks
+    for its move, SubstepperConfig.end_holds_on_move),
     ``gripper_command`` (width m, force N), ``phase``, ``done`` (1 in the
     last phase).
 
