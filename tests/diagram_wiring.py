@@ -1,5 +1,10 @@
-"""A test helper: a Diagram's wiring as text, to compare with connections listed by hand."""
+"""Test helpers: a Diagram's wiring as text, to compare with connections listed by hand,
+and a task config's refusals."""
 
+import dataclasses
+import re
+
+import pytest
 from pydrake.systems.framework import InputPortIndex, OutputPortIndex
 
 
@@ -25,3 +30,13 @@ def exported_outputs(diagram) -> dict:
         s, j = diagram.get_output_port_locator(OutputPortIndex(n))
         out[diagram.get_output_port(n).get_name()] = f"{s.get_name()}.{s.get_output_port(j).get_name()}"
     return out
+
+
+def assert_refused(config, changes: dict, message: str | None, *, first: str = "horizon") -> None:
+    """``config`` with ``changes`` is refused by its ``validate()`` with exactly
+    ``message``; with ``message`` None, by an earlier check whose message holds
+    ``first`` (a non-integer horizon is refused by the scenario check first)."""
+    changed = dataclasses.replace(config, **changes)
+    pattern = first if message is None else "^" + re.escape(message) + "$"
+    with pytest.raises(ValueError, match=pattern):
+        changed.validate()

@@ -18,7 +18,7 @@ import pytest
 import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
-from diagram_wiring import edges, exported_inputs, exported_outputs
+from diagram_wiring import assert_refused, edges, exported_inputs, exported_outputs
 from diagrams import peg_in_hole as pih
 from diagrams.peg_force_search import ForceSearchConfig
 from diagrams.peg_in_hole import (MakePegInHole, MixerConfig, NominalConfig, ObservationConfig,
@@ -576,13 +576,8 @@ def test_observing_the_search_needs_the_wrench_the_tilt_and_one_observation(kwar
     (dict(initial_max=[0.2, 0.2]), "PegInHoleConfig.initial_min must be <= initial_max, 3 values each (m)"),
 ])
 def test_each_refusal_of_the_task_config(changes, message):
-    if "horizon" in changes:
-        # a non-integer horizon is refused by the scenario check first (models.limits)
-        with pytest.raises(ValueError, match="horizon"):
-            dataclasses.replace(PegInHoleConfig(), **changes).validate()
-        return
-    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        dataclasses.replace(PegInHoleConfig(), **changes).validate()
+    # a non-integer horizon is refused by the scenario check first (models.limits)
+    assert_refused(PegInHoleConfig(), changes, None if "horizon" in changes else message)
 
 
 def test_the_bounds_of_the_task_config_themselves_are_valid():

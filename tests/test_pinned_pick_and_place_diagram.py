@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
 
-from diagram_wiring import edges, exported_inputs, exported_outputs
+from diagram_wiring import assert_refused, edges, exported_inputs, exported_outputs
 from diagrams import pick_and_place as pp
 from diagrams.pick_and_place import MakePickAndPlace, PickAndPlaceConfig, PickAndPlaceEstimate
 from diagrams.task_diagram import GetEstimate
@@ -117,12 +117,7 @@ W = "must be [low, high] (m)"
     (dict(release_time=0.0), "PickAndPlaceConfig.release_time = 0.0: must be positive (s)"),
 ])
 def test_each_refusal_of_the_config(changes, message):
-    if message is None:          # a non-integer horizon: refused by the scenario check first
-        with pytest.raises(ValueError, match="horizon"):
-            dataclasses.replace(PickAndPlaceConfig(), **changes).validate()
-        return
-    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        dataclasses.replace(PickAndPlaceConfig(), **changes).validate()
+    assert_refused(PickAndPlaceConfig(), changes, message)   # None: a non-integer horizon
 
 
 def test_the_bounds_of_the_config_are_valid():

@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from diagram_wiring import edges, exported_outputs
+from diagram_wiring import assert_refused, edges, exported_outputs
 from diagrams import screw as sc
 from diagrams.screw import MakeScrew, ScrewConfig, ScrewEstimate
 from diagrams.task_diagram import GetEstimate
@@ -124,8 +124,7 @@ def test_the_policy_and_the_observer_take_the_configs_numbers(target):
     (dict(seat_tolerance=0.0), "ScrewConfig.seat_tolerance = 0.0: must be positive (rad)"),
 ])
 def test_each_refusal_of_the_config(changes, message):
-    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        dataclasses.replace(ScrewConfig(), **changes).validate()
+    assert_refused(ScrewConfig(), changes, message)
 
 
 def test_the_bounds_and_a_weld_grasp():
