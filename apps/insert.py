@@ -9,7 +9,8 @@ with the residual policies and the geometry options of the thesis.
 
 The hard condition of docs/hard_residual.md (0.5 mm radial clearance, the peg
 held by friction between the fingers, 8 mm hole error) is the scenario file
-models/scenarios/peg_in_hole_tight.yaml, or the flags of the last line.
+models/scenarios/peg_in_hole_tight.yaml, or the flags of the last line (the
+file adds its tuned spiral and its 50 mm free-space steps).
 Geometry, grasp, friction, estimate error and horizon default to the scenario
 file's (default models/scenarios/peg_in_hole.yaml, the thesis geometry).
 """

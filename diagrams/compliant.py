@@ -48,7 +48,7 @@ def AddCompliantStack(builder, scenario: Scenario) -> CompliantStack:
         R_WA=station.scene.R_WAction, substeps_per_mm=s.substeps_per_mm,
         ticks_per_substep=s.ticks_per_substep, settle_ticks=s.settle_ticks,
         continue_threshold=s.continue_threshold, time_step=scenario.plant_config.time_step,
-        max_translation=s.max_translation, max_rotation=s.max_rotation,
+        max_translation=s.largest_translation, max_rotation=s.max_rotation,
         substeps_per_degree=s.substeps_per_degree, ramp_ticks=s.ramp_ticks,
         end_holds_on_move=s.end_holds_on_move))
     builder.Connect(station_system.GetOutputPort("panda_state"),

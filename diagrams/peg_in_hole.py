@@ -245,19 +245,20 @@ def MakePegInHole(config: PegInHoleConfig, meshcat=None, residual_actor=None,
                         estimator.GetInputPort("tau_external"))
         builder.Connect(estimator.GetOutputPort("F_C_W"), observer.GetInputPort("F_C_W"))
         builder.ExportOutput(estimator.GetOutputPort("F_C_W"), "F_C_W")
-    n = config.nominal
+    n, sub = config.nominal, config.scenario.substepper
     nominal = builder.AddNamedSystem("nominal_policy", NominalRegionPolicy(
         hole_depth=scene.hole_depth, plane_height=n.plane_height,
         align_radius=n.align_radius, search_radius=n.search_radius, step=n.step,
         descend_step=n.descend_step, touch_step=n.touch_step,
         touch_band=tuple(n.touch_band), peg_radius=0.5 * scene.peg_diameter,
-        block_half_width=(0.5 * scene.block_width if n.diagonal_approach else None)))
+        block_half_width=(0.5 * scene.block_width if n.diagonal_approach else None),
+        approach_step=sub.free_space_translation or None))
     m = config.mixer
-    sub = config.scenario.substepper
     mixer = builder.AddNamedSystem("mixer", LambdaMixer(
         m.mode, m.lam, max_translation=sub.max_translation,
         max_rotation=sub.max_rotation, lambda_outside=m.lambda_outside, decay_scale=m.decay_scale,
-        inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0 else None)))
+        inserted_below=(scene.hole_depth - m.inserted_depth if m.inserted_depth > 0 else None),
+        free_translation=sub.largest_translation))
     builder.Connect(station.GetOutputPort("body_poses"), true_pose.GetInputPort("body_poses"))
     builder.Connect(true_pose.GetOutputPort("X_WF"), observer.GetInputPort("X_WP_true"))
     builder.Connect(controller.GetOutputPort("X_WC"), observer.GetInputPort("X_WP"))

@@ -90,7 +90,12 @@ class SubstepperConfig:
     thesis's sub-set-points, held ``ticks_per_substep`` each); whether a hold
     (a step of zero action) ends as soon as the action asks for a move
     (systems.control.trajectory_substepper.TrajectorySubstepper's
-    ``end_holds_on_move``; off: it runs its full length)."""
+    ``end_holds_on_move``; off: it runs its full length); and how far (m) a
+    step the task's policy takes in free space may move
+    (``free_space_translation``: peg-in-hole's approach, its nominal policy's
+    regions I and II; 0: ``max_translation``, which stays the limit of every
+    other step and the scale of a learned action). The set-point's speed is
+    the same either way: a longer step takes as many more sub-set-points."""
     substeps_per_mm: float = 10.0
     ticks_per_substep: int = 1
     settle_ticks: int = 30
@@ -100,6 +105,12 @@ class SubstepperConfig:
     substeps_per_degree: float = 0.0
     ramp_ticks: int = 0
     end_holds_on_move: bool = False
+    free_space_translation: float = 0.0
+
+    @property
+    def largest_translation(self) -> float:
+        """The sub-stepper's clip (m): the larger of the two step limits."""
+        return max(self.max_translation, self.free_space_translation)
 
     def set_point_speeds(self, time_step: float):
         """The set-point's cruise speeds: translation (m/s) and rotation (rad/s)."""
@@ -237,6 +248,11 @@ class Scenario:
                              "settle_ticks >= 0")
         if not (s.max_translation > 0 and 0 < s.max_rotation < 3.14):
             raise ValueError("Scenario.substepper: max_translation > 0 m, max_rotation in (0, pi) rad")
+        if s.free_space_translation and not \
+                s.max_translation <= s.free_space_translation <= limits.MAX_TRANSLATION.hi:
+            raise ValueError(f"Scenario.substepper.free_space_translation = "
+                             f"{s.free_space_translation}: 0 (off) or in [max_translation "
+                             f"{s.max_translation}, {limits.MAX_TRANSLATION.hi}] m")
         if not isinstance(s.end_holds_on_move, bool):
             raise ValueError("Scenario.substepper.end_holds_on_move must be true or false")
         self.hardware.validate()

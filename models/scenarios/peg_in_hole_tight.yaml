@@ -19,6 +19,13 @@ scenario:
     hole_diameter: 0.051
     # Measured so (docs/hard_residual.md), before main's default became point.
     top_contact: hydroelastic
+  # The approach (the nominal's regions I and II, in free space) steps up to
+  # 50 mm a learning step instead of the thesis's 10 mm; every step by the block
+  # and in the hole keeps the 10 mm, and the set-point its 10 sub-set-points per
+  # mm (0.1 m/s). Chosen on validation seeds 300000-300039 among 0 (10 mm), 20,
+  # 30 and 50 mm (docs/hard_residual.md, "Free-space steps").
+  substepper:
+    free_space_translation: 0.05
 horizon: 60
 hole_xy_error: 0.008
 # The share of a learned residual on top of the force search (a_l = search's

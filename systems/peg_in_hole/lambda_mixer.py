@@ -15,7 +15,9 @@ class LambdaMixer(LeafSystem):
     """Inputs: ``a_n`` (6; m, rad), ``a_l`` (6, normalised to [-1, 1] and scaled
     here to ``max_translation`` m and ``max_rotation`` rad: the sub-stepper's
     limits, SubstepperConfig), ``region`` (1), ``p_HP`` (3, m).
-    Outputs: ``a_t`` (6; m, rad, clipped to the same limits), ``lambda``.
+    Outputs: ``a_t`` (6; m, rad, clipped to the same limits; outside region
+    III, in free space, its translation to ``free_translation`` m instead,
+    default ``max_translation``), ``lambda``.
 
     Modes: ``constant`` (lambda everywhere), ``region`` (lambda_outside in
     regions I and II, lambda in III; thesis: 0.99 outside), ``decayed`` (in III,
@@ -25,7 +27,8 @@ class LambdaMixer(LeafSystem):
 
     def __init__(self, mode: str = "region", lam: float = 0.5, *, max_translation: float,
                  max_rotation: float, lambda_outside: float = 0.99, decay_scale: float = 0.13,
-                 lambda_min: float = 0.01, inserted_below: float | None = None):
+                 lambda_min: float = 0.01, inserted_below: float | None = None,
+                 free_translation: float | None = None):
         super().__init__()
         if mode not in MODES:
             raise ValueError(f"mode = {mode!r}: choose one of {MODES}")
@@ -41,6 +44,10 @@ class LambdaMixer(LeafSystem):
         if not (max_translation > 0 and max_rotation > 0):
             raise ValueError("max_translation (m) and max_rotation (rad) must be positive")
         self._max_t, self._max_r = float(max_translation), float(max_rotation)
+        self._free_t = self._max_t if free_translation is None else float(free_translation)
+        if not self._free_t >= self._max_t:
+            raise ValueError(f"free_translation = {free_translation}: must be at least "
+                             f"max_translation ({max_translation} m)")
         self._scale_l = np.array([self._max_t] * 3 + [self._max_r] * 3)
         self._a_n = self.DeclareVectorInputPort("a_n", 6)
         self._a_l = self.DeclareVectorInputPort("a_l", 6)
@@ -63,7 +70,8 @@ class LambdaMixer(LeafSystem):
     def mix(self, a_n, a_l, region, p_HP) -> np.ndarray:
         lam = self.lam(region, p_HP)
         a_l = np.clip(np.asarray(a_l, float), -1.0, 1.0) * self._scale_l
-        return clip_action(lam * np.asarray(a_n, float) + (1.0 - lam) * a_l, self._max_t, self._max_r)
+        limit = self._max_t if region == REGION_III else self._free_t
+        return clip_action(lam * np.asarray(a_n, float) + (1.0 - lam) * a_l, limit, self._max_r)
 
     def _inputs(self, context):
         return (self._a_n.Eval(context), self._a_l.Eval(context),

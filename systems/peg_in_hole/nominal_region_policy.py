@@ -6,6 +6,8 @@ bottom; the block top is at ``hole_depth``. Regions:
       the peg is clear of the block's footprint, approach it horizontally too:
       a diagonal move, when ``block_half_width`` is given);
   II  at or above Pi1 and not aligned with the opening: move horizontally to it;
+      in both, free space, a step moves ``approach_step`` at most (default
+      ``step``);
   III aligned with the opening (any height), or below Pi1 inside the search
       zone: descend by a constant small displacement, also after contact;
       within ``touch_band`` (m below, m above) of the block top the step is
@@ -33,13 +35,15 @@ class NominalRegionPolicy(LeafSystem):
                  align_radius: float = 0.003, search_radius: float = 0.02,
                  step: float = 0.010, descend_step: float = 0.020,
                  touch_step: float | None = 0.003, touch_band=(0.003, 0.002),
-                 block_half_width: float | None = None, peg_radius: float = 0.025):
+                 block_half_width: float | None = None, peg_radius: float = 0.025,
+                 approach_step: float | None = None):
         super().__init__()
         touch_step = descend_step if touch_step is None else touch_step
+        approach_step = step if approach_step is None else approach_step
         for name, value in dict(hole_depth=hole_depth, plane_height=plane_height,
                                 align_radius=align_radius, search_radius=search_radius,
                                 step=step, descend_step=descend_step,
-                                touch_step=touch_step).items():
+                                touch_step=touch_step, approach_step=approach_step).items():
             if not value > 0:
                 raise ValueError(f"{name} = {value}: must be positive (m)")
         if search_radius < align_radius:
@@ -49,6 +53,7 @@ class NominalRegionPolicy(LeafSystem):
         if len(touch_band) != 2 or min(touch_band) < 0:
             raise ValueError("touch_band must be (below, above) >= 0 (m)")
         self._step, self._down, self._touch = step, descend_step, touch_step
+        self._approach = approach_step
         self._touch_lo, self._touch_hi = hole_depth - touch_band[0], hole_depth + touch_band[1]
         # Keep-out half-size (max-norm, m) of the block's footprint for the peg.
         self._keep_out = (None if block_half_width is None
@@ -67,16 +72,16 @@ class NominalRegionPolicy(LeafSystem):
         a = np.zeros(6)
         region = self.region(p_HP)
         if region == REGION_I:
-            a[2] = min(self._step, self._z1 + 0.5 * self._step - p_HP[2])
+            a[2] = min(self._approach, self._z1 + 0.5 * self._step - p_HP[2])
             if self._keep_out is not None:
                 a[:2] = self._approach_outside_footprint(np.asarray(p_HP[:2], float))
                 n = np.linalg.norm(a[:3])
-                if n > self._step:
-                    a[:3] *= self._step / n
+                if n > self._approach:
+                    a[:3] *= self._approach / n
         elif region == REGION_II:
             d = -np.asarray(p_HP[:2], float)
             n = np.linalg.norm(d)
-            a[:2] = d if n <= self._step else d * (self._step / n)
+            a[:2] = d if n <= self._approach else d * (self._approach / n)
         else:
             touching = self._touch_lo < p_HP[2] <= self._touch_hi
             a[2] = -(self._touch if touching else self._down)
@@ -86,7 +91,7 @@ class NominalRegionPolicy(LeafSystem):
         """Horizontal step toward the hole that keeps max(|x|, |y|) >= keep-out."""
         if np.max(np.abs(p_xy)) <= self._keep_out:
             return np.zeros(2)
-        d = -p_xy / np.linalg.norm(p_xy) * self._step
+        d = -p_xy / np.linalg.norm(p_xy) * self._approach
         lo, hi = 0.0, 1.0                  # largest fraction of d that stays outside
         if np.max(np.abs(p_xy + d)) >= self._keep_out:
             return d
