@@ -61,7 +61,9 @@ def observation_normalization(wrench: bool = False, tilt: bool = False, search: 
 class ObservationStack:
     """The last ``history`` observations, newest first, as one vector. At an
     episode's start ``reset(first)`` fills every slot with the first
-    observation (nothing of the previous episode remains)."""
+    observation (nothing of the previous episode remains) in a new array: a
+    stack sent to a Ray worker arrives with read-only frames (zero-copy
+    unpickling of its buffer), which an episode must not write into."""
 
     def __init__(self, size: int, history: int = 1):
         if size < 1 or history < 1:
@@ -70,7 +72,7 @@ class ObservationStack:
         self._frames = np.zeros((self.history, self.size), np.float32)
 
     def reset(self, first) -> np.ndarray:
-        self._frames[:] = self._check(first)
+        self._frames = np.repeat(self._check(first)[None], self.history, axis=0)
         return self.vector()
 
     def push(self, observation) -> np.ndarray:

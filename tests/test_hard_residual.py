@@ -222,6 +222,21 @@ def test_observation_stack_restarts_at_each_episode():
     np.testing.assert_array_equal(stack.reset([7, 8]), [7, 8] * 3)
 
 
+def test_a_stack_unpickled_with_read_only_buffers_still_runs_episodes():
+    """What a Ray worker receives (its object store unpickles arrays zero-copy,
+    read-only): the stack restarts and stacks as before. Main crashed here
+    (`apps.insert --policy residual:models/policies/residual_tight.pt --workers 2`)."""
+    import pickle
+    stack = ObservationStack(2, 3)
+    stack.reset([1, 1])
+    buffers = []
+    data = pickle.dumps(stack, protocol=5, buffer_callback=buffers.append)
+    sent = pickle.loads(data, buffers=[bytes(b.raw()) for b in buffers])
+    assert not sent._frames.flags.writeable         # as a worker gets it
+    np.testing.assert_array_equal(sent.reset([4, 5]), [4, 5] * 3)
+    np.testing.assert_array_equal(sent.push([6, 7]), [6, 7, 4, 5, 4, 5])
+
+
 def test_stacked_env_and_actor_policy_restart_their_stack_at_reset():
     from diagrams.baselines import ActorPolicy
     from diagrams.gym_env import PegInHoleEnv
