@@ -120,3 +120,18 @@ def test_bad_settings_are_refused_naming_them(kw, match):
 @pytest.mark.parametrize("value", [0.0, 1.0])
 def test_the_bounds_of_lambda_are_accepted(value):
     LambdaMixer(lam=value, lambda_outside=value, lambda_min=value)
+
+
+def test_at_the_inserted_height_itself_lambda_is_still_the_modes():
+    """'once the peg is below it': z = inserted_below exactly is not below (the twelfth
+    pass found the boundary unchecked, docs/testing.md)."""
+    _, lam = _eval(LambdaMixer("constant", 0.3, inserted_below=0.05), III, [0.001, 0.0, 0.05])
+    assert lam == 0.3
+
+
+@pytest.mark.parametrize("limits", [dict(max_translation=0.0), dict(max_rotation=0.0),
+                                    dict(max_translation=-0.01, max_rotation=-0.1)])
+def test_the_step_limits_must_be_positive(limits):
+    with pytest.raises(ValueError, match=r"^max_translation \(m\) and max_rotation \(rad\) "
+                                         r"must be positive$"):
+        LambdaMixer("region", 0.5, **limits)
