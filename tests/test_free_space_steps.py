@@ -6,10 +6,11 @@ a task episode the goal moves 30 mm a step in the approach and at most 10 mm by 
 Every expected number is worked out by hand from the class docstrings."""
 
 import dataclasses
-import re
 
 import numpy as np
 import pytest
+
+from diagram_wiring import assert_refused
 
 from diagrams.peg_in_hole import PegInHoleConfig
 from diagrams.scenario import Scenario, SubstepperConfig
@@ -106,10 +107,9 @@ def _scenario(free):
 
 @pytest.mark.parametrize("free", [0.005, 1.5])
 def test_the_scenario_refuses_a_free_space_step_outside_its_range(free):
-    message = (f"Scenario.substepper.free_space_translation = {free}: 0 (off) or in "
-               "[max_translation 0.01, 1.0] m")
-    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
-        _scenario(free).validate()
+    assert_refused(_scenario(0.0), {"substepper": _scenario(free).substepper},
+                   f"Scenario.substepper.free_space_translation = {free}: 0 (off) or in "
+                   "[max_translation 0.01, 1.0] m")
 
 
 @pytest.mark.parametrize("free, largest", [(0.0, 0.01), (0.01, 0.01), (0.03, 0.03), (1.0, 1.0)])
