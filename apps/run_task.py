@@ -118,6 +118,8 @@ BAD_INPUTS = (
         "--scenario a set-point above the datasheet's Cartesian speed"),
     BadInput(("screw", "--scenario", "{in}/scn_fast_turn.yaml"), "substeps_per_degree",
         "--scenario a turn above the datasheet's rotation speed"),
+    BadInput((*_BASE2, "--scenario", "{in}/scn_free.yaml"), "free_space_translation",
+        "--scenario a free-space step shorter than the contact step"),
     *bad_outputs(_BASE, "--json", ".json"),
     *bad_outputs(_BASE, "--record", ".html"),
     *bad_outputs(_BASE, "--graphviz", ".dot"),

@@ -254,7 +254,9 @@ def make_inputs(d: Path) -> Path:
                        "scn_ramp_jerk": "!PickAndPlace\nscenario:\n  substepper:\n    ramp_ticks: 1\n",
                        "scn_fast": "!PickAndPlace\nscenario:\n  substepper:\n    substeps_per_mm: 0.5\n",
                        "scn_fast_turn": "!Screw\nscenario:\n  substepper:\n"
-                                        "    substeps_per_degree: 0.5\n"}.items():
+                                        "    substeps_per_degree: 0.5\n",
+                       "scn_free": "!PegInHole\nscenario:\n  substepper:\n"
+                                   "    free_space_translation: 0.005\n"}.items():
         (d / f"{name}.yaml").write_text(body)
     (d / "calib_bad.yaml").write_text("xyz: [0, 0]\nrpy: [0, 0, 0]\n")
     # run folders: every file a code-running pickle
